@@ -1,0 +1,149 @@
+"""Test and design conditions of one parachute case, in SI.
+
+Nomenclature (the same names are used throughout parashock):
+
+=========================  ======  ====================================================
+name                       symbol  meaning [unit]
+=========================  ======  ====================================================
+``nominal_diameter``       D0      nominal canopy diameter [m]
+``suspension_line_length`` Ls      suspension line length [m] (default D0)
+``suspended_mass``         m_l     load mass W/g [kg]
+``parachute_mass``         m_p     parachute mass [kg] (default 0)
+``snatch_velocity``        v_s     system velocity at the start of inflation [m/s]
+``air_density``            rho     air density at the test altitude [kg/m^3]
+``filling_time``           t_f     filling time [s]
+``trajectory_angle``       theta   trajectory angle from the vertical [rad]
+``load_drag_area``         (CDS)_l drag area of the load [m^2] (default 0)
+``drag_coefficient``       C_Dp    drag coefficient on the projected area [-]
+``trajectory``             -       ``"free"`` (field drop, Eq. 3 bends the path) or
+                                   ``"fixed"`` (guided load, wind tunnel: theta const.)
+``projected_area``         Sp      projected canopy area [m^2]
+``area_ratio``             a       Sp / Sp_max [-]
+``inflow_ratio``           phi     net inflow velocity over system velocity [-]
+=========================  ======  ====================================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from parashock.exceptions import ConditionsError
+
+__all__ = ["Conditions", "DEFAULT_DRAG_COEFFICIENT", "TRAJECTORIES"]
+
+DEFAULT_DRAG_COEFFICIENT = 1.786
+"""Drag coefficient on the instantaneous projected area, C_Dp. [-]"""
+
+TRAJECTORIES = ("free", "fixed")
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """The conditions of one test or design case (SI units).
+
+    Parameters
+    ----------
+    nominal_diameter : float
+        Nominal canopy diameter D0. [m]
+    suspended_mass : float
+        Load mass m_l. [kg]
+    snatch_velocity : float
+        Snatch velocity v_s. [m/s]
+    air_density : float
+        Air density rho. [kg/m^3]
+    filling_time : float, optional
+        Measured (or imposed) filling time t_f. [s]
+    suspension_line_length : float, optional
+        Suspension line length Ls; ``None`` means D0. [m]
+    parachute_mass : float, optional
+        Parachute mass m_p. [kg]
+    trajectory_angle : float, optional
+        Trajectory angle at snatch, from the vertical (pi/2 is horizontal). [rad]
+    load_drag_area : float, optional
+        Load drag area (C_D S)_l. [m^2]
+    drag_coefficient : float, optional
+        Canopy drag coefficient on the projected area, C_Dp. [-]
+    trajectory : {"free", "fixed"}, optional
+        ``"fixed"`` keeps the trajectory angle constant (a guided load in a wind
+        tunnel); ``"free"`` lets gravity bend the path (Eqs. 3 and 14).
+    altitude : float, optional
+        Test altitude, kept for reports. [m]
+    """
+
+    nominal_diameter: float
+    suspended_mass: float
+    snatch_velocity: float
+    air_density: float
+    filling_time: float | None = None
+    suspension_line_length: float | None = None
+    parachute_mass: float = 0.0
+    trajectory_angle: float = math.pi / 2
+    load_drag_area: float = 0.0
+    drag_coefficient: float = DEFAULT_DRAG_COEFFICIENT
+    trajectory: str = "free"
+    altitude: float | None = None
+
+    def __post_init__(self):
+        positive = {
+            "nominal_diameter": self.nominal_diameter,
+            "suspended_mass": self.suspended_mass,
+            "snatch_velocity": self.snatch_velocity,
+            "air_density": self.air_density,
+            "drag_coefficient": self.drag_coefficient,
+        }
+        if self.filling_time is not None:
+            positive["filling_time"] = self.filling_time
+        if self.suspension_line_length is not None:
+            positive["suspension_line_length"] = self.suspension_line_length
+        for name, value in positive.items():
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ConditionsError(
+                    f"expected a positive number, found {value!r}", field=name
+                )
+        for name, value in {
+            "parachute_mass": self.parachute_mass,
+            "load_drag_area": self.load_drag_area,
+        }.items():
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ConditionsError(
+                    f"expected a number >= 0, found {value!r}", field=name
+                )
+        if not (
+            math.isfinite(self.trajectory_angle) and 0 <= self.trajectory_angle <= math.pi
+        ):
+            raise ConditionsError(
+                f"expected an angle from the vertical in [0, 180] deg, found "
+                f"{math.degrees(self.trajectory_angle):g} deg",
+                field="trajectory_angle",
+            )
+        if self.trajectory not in TRAJECTORIES:
+            raise ConditionsError(
+                f"expected one of {', '.join(TRAJECTORIES)}, found {self.trajectory!r}",
+                field="trajectory",
+            )
+
+    @property
+    def line_length(self) -> float:
+        """Suspension line length Ls (D0 when not given). [m]"""
+        return (
+            self.nominal_diameter
+            if self.suspension_line_length is None
+            else self.suspension_line_length
+        )
+
+    @property
+    def nominal_area(self) -> float:
+        """Nominal canopy area S0 = pi D0^2 / 4. [m^2]"""
+        return math.pi * self.nominal_diameter**2 / 4
+
+    @property
+    def suspended_weight(self) -> float:
+        """Load weight m_l g0. [N]"""
+        from parashock.units import STANDARD_GRAVITY
+
+        return self.suspended_mass * STANDARD_GRAVITY
+
+    def replace(self, **changes) -> Conditions:
+        """Return a copy with some fields changed (validated again)."""
+        return replace(self, **changes)

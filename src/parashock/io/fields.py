@@ -1,0 +1,215 @@
+"""The fields of a test record header (and of a test-matrix row), and their reading.
+
+One function, :func:`conditions_from_fields`, turns the ``key -> text`` fields of a
+record header, of a test-matrix row or of the ``predict`` command's options into
+:class:`~parashock.conditions.Conditions`, so that the three agree by construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+from parashock.atmosphere import air_density
+from parashock.conditions import Conditions
+from parashock.exceptions import (
+    ConditionsError,
+    InputError,
+    MissingFieldError,
+    ValueRangeError,
+)
+from parashock.units import STANDARD_GRAVITY, parse_number_and_unit, to_si
+
+__all__ = [
+    "QUANTITY_FIELDS",
+    "TEXT_FIELDS",
+    "REQUIRED_FIELDS",
+    "conditions_from_fields",
+    "read_quantity",
+]
+
+#: Header keys holding a quantity, with the kind of quantity each must be.
+QUANTITY_FIELDS: dict[str, str] = {
+    "nominal_diameter": "length",
+    "suspended_weight": "force",
+    "suspended_mass": "mass",
+    "snatch_velocity": "velocity",
+    "altitude": "length",
+    "air_density": "density",
+    "filling_time": "time",
+    "suspension_line_length": "length",
+    "parachute_weight": "force",
+    "parachute_mass": "mass",
+    "trajectory_angle": "angle",
+    "load_drag_area": "area",
+    "drag_coefficient": "dimensionless",
+    "max_force": "force",
+    "peak_time": "time",
+}
+
+#: Header keys holding free text.
+TEXT_FIELDS = ("test_id", "parachute", "source", "notes", "trajectory")
+
+#: Required keys; a tuple lists alternatives of which one must be present.
+REQUIRED_FIELDS = (
+    ("test_id",),
+    ("nominal_diameter",),
+    ("suspended_weight", "suspended_mass"),
+    ("snatch_velocity",),
+    ("altitude", "air_density"),
+)
+
+_POSITIVE = {
+    "nominal_diameter",
+    "suspended_weight",
+    "suspended_mass",
+    "snatch_velocity",
+    "air_density",
+    "filling_time",
+    "suspension_line_length",
+    "drag_coefficient",
+    "max_force",
+}
+_NON_NEGATIVE = {"parachute_weight", "parachute_mass", "load_drag_area", "peak_time"}
+
+
+def read_quantity(
+    fields: dict[str, str],
+    key: str,
+    *,
+    source: str | None = None,
+    lines: dict[str, int] | None = None,
+) -> float | None:
+    """Read one quantity field to SI, or ``None`` when absent or empty.
+
+    Parameters
+    ----------
+    fields : dict
+        ``key -> text`` as written (``"28 ft"``).
+    key : str
+        A key of :data:`QUANTITY_FIELDS`.
+    source : str, optional
+        File the fields came from, for errors.
+    lines : dict, optional
+        ``key -> line number`` for errors.
+
+    Returns
+    -------
+    float or None
+        The value in SI.
+    """
+    text = fields.get(key)
+    if text is None or not text.strip():
+        return None
+    line = None if lines is None else lines.get(key)
+    kind = QUANTITY_FIELDS[key]
+    number, unit = parse_number_and_unit(text, kind, field=key, source=source, line=line)
+    value = float(to_si(number, unit, kind))
+    if key in _POSITIVE and not value > 0:
+        raise ValueRangeError(
+            f"expected a positive value, found '{text.strip()}'",
+            field=key,
+            source=source,
+            line=line,
+        )
+    if key in _NON_NEGATIVE and value < 0:
+        raise ValueRangeError(
+            f"expected a value >= 0, found '{text.strip()}'",
+            field=key,
+            source=source,
+            line=line,
+        )
+    return value
+
+
+def conditions_from_fields(
+    fields: dict[str, str],
+    *,
+    source: str | None = None,
+    lines: dict[str, int] | None = None,
+    require_test_id: bool = True,
+) -> Conditions:
+    """Build the SI conditions of a case from header-style fields.
+
+    Parameters
+    ----------
+    fields : dict
+        ``key -> text``: a record header, a test-matrix row, or command options.
+    source : str, optional
+        File the fields came from, for errors.
+    lines : dict, optional
+        ``key -> line number`` of each field, for errors.
+    require_test_id : bool, optional
+        Whether ``test_id`` must be present (not for ``predict``).
+
+    Returns
+    -------
+    Conditions
+        The conditions in SI. Air density comes from the standard atmosphere at
+        ``altitude`` unless ``air_density`` is given.
+
+    Raises
+    ------
+    MissingFieldError
+        A required field is absent.
+    UnitError, ValueRangeError
+        A field is malformed or out of range.
+    """
+    for alternatives in REQUIRED_FIELDS:
+        if alternatives == ("test_id",) and not require_test_id:
+            continue
+        if not any((fields.get(key) or "").strip() for key in alternatives):
+            wanted = " or ".join(f"'{key}'" for key in alternatives)
+            raise MissingFieldError(
+                f"expected the required field {wanted}, found none",
+                source=source,
+                field=alternatives[0],
+            )
+
+    def q(key):
+        return read_quantity(fields, key, source=source, lines=lines)
+
+    mass = q("suspended_mass")
+    if mass is None:
+        mass = q("suspended_weight") / STANDARD_GRAVITY
+    parachute_mass = q("parachute_mass")
+    if parachute_mass is None:
+        parachute_mass = (q("parachute_weight") or 0.0) / STANDARD_GRAVITY
+    altitude = q("altitude")
+    density = q("air_density")
+    if density is None:
+        try:
+            density = air_density(altitude)
+        except ValueRangeError as exc:
+            line = None if lines is None else lines.get("altitude")
+            raise ValueRangeError(
+                exc.message, field="altitude", source=source, line=line
+            ) from None
+    angle = q("trajectory_angle")
+    trajectory = (fields.get("trajectory") or "free").strip().lower()
+    options = {
+        "filling_time": q("filling_time"),
+        "suspension_line_length": q("suspension_line_length"),
+        "parachute_mass": parachute_mass,
+        "trajectory_angle": math.pi / 2 if angle is None else angle,
+        "load_drag_area": q("load_drag_area") or 0.0,
+        "trajectory": trajectory,
+        "altitude": altitude,
+    }
+    drag = q("drag_coefficient")
+    if drag is not None:
+        options["drag_coefficient"] = drag
+    try:
+        return Conditions(
+            nominal_diameter=q("nominal_diameter"),
+            suspended_mass=mass,
+            snatch_velocity=q("snatch_velocity"),
+            air_density=density,
+            **options,
+        )
+    except ConditionsError as exc:
+        line = None if lines is None else lines.get(exc.field or "")
+        raise ConditionsError(
+            exc.message, field=exc.field, source=source, line=line
+        ) from None
+    except InputError as exc:  # pragma: no cover - defensive: keep the location
+        raise exc.located(source or "") from None

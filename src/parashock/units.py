@@ -1,0 +1,274 @@
+"""Units at the I/O boundary (pint); SI floats everywhere inside.
+
+A quantity in a file is a number followed by a unit in any spelling pint parses
+(``28 ft``, ``439 lbf``, ``225 ft/s``, ``225 fps``). In a weight or force field a
+mass unit of pounds (``lb``) is read as pound-force, as test reports write it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from functools import lru_cache
+
+import pint
+
+from parashock.exceptions import UnitError, ValueRangeError
+
+__all__ = [
+    "ureg",
+    "STANDARD_GRAVITY",
+    "DIMENSIONS",
+    "parse_number_and_unit",
+    "parse_unit",
+    "to_si",
+    "from_si",
+    "si_factor",
+    "format_quantity",
+    "IMPERIAL",
+    "SI",
+]
+
+ureg = pint.UnitRegistry()
+ureg.define("fps = foot / second")
+ureg.define("fpm = foot / minute")
+
+STANDARD_GRAVITY = 9.80665
+"""Standard acceleration of gravity. [m/s^2]"""
+
+#: The dimension of each kind of quantity, as pint writes it, with its SI unit.
+DIMENSIONS: dict[str, tuple[str, str]] = {
+    "length": ("[length]", "m"),
+    "area": ("[length] ** 2", "m**2"),
+    "volume": ("[length] ** 3", "m**3"),
+    "force": ("[length] * [mass] / [time] ** 2", "N"),
+    "mass": ("[mass]", "kg"),
+    "velocity": ("[length] / [time]", "m/s"),
+    "density": ("[mass] / [length] ** 3", "kg/m**3"),
+    "time": ("[time]", "s"),
+    "angle": ("dimensionless", "rad"),
+    "dimensionless": ("dimensionless", ""),
+}
+
+#: Units written for each kind of quantity by ``--units imperial`` and ``--units si``.
+IMPERIAL = {
+    "length": "ft",
+    "area": "ft^2",
+    "volume": "ft^3",
+    "force": "lbf",
+    "mass": "slug",
+    "velocity": "ft/s",
+    "density": "slug/ft^3",
+    "time": "s",
+    "angle": "deg",
+    "dimensionless": "",
+}
+SI = {
+    "length": "m",
+    "area": "m^2",
+    "volume": "m^3",
+    "force": "N",
+    "mass": "kg",
+    "velocity": "m/s",
+    "density": "kg/m^3",
+    "time": "s",
+    "angle": "deg",
+    "dimensionless": "",
+}
+
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+_POUND_MASS = {"lb", "lbs", "pound", "pounds", "lbm"}
+
+
+@lru_cache(maxsize=512)
+def _parse_units(text: str) -> pint.Unit:
+    return ureg.parse_units(text.replace("^", "**"))
+
+
+@lru_cache(maxsize=32)
+def _dimensionality(kind: str):
+    return ureg.parse_units(DIMENSIONS[kind][1] or "dimensionless").dimensionality
+
+
+def _effective_unit(unit_text: str, kind: str) -> str:
+    """The unit pint converts: pound-mass in a force field is pound-force."""
+    if kind == "force" and unit_text.strip().lower() in _POUND_MASS:
+        return "lbf"
+    return unit_text.strip()
+
+
+def parse_unit(
+    text: str,
+    kind: str,
+    *,
+    field: str | None = None,
+    source: str | None = None,
+    line: int | None = None,
+) -> str:
+    """Check a unit string against the dimension of ``kind``; return it stripped.
+
+    Parameters
+    ----------
+    text : str
+        The unit as written, e.g. ``"ft/s"``.
+    kind : str
+        A key of :data:`DIMENSIONS` (``"length"``, ``"force"``...).
+    field, source, line : optional
+        Where the unit was found, for the error message.
+
+    Returns
+    -------
+    str
+        The unit text as written, stripped (``lb`` stays ``lb``; conversions read
+        it as ``lbf`` in force fields).
+
+    Raises
+    ------
+    UnitError
+        If the unit is unknown or of another dimension.
+    """
+    unit_text = text.strip()
+    where = {"field": field, "source": source, "line": line}
+    if not unit_text:
+        if kind == "dimensionless":
+            return ""
+        raise UnitError(
+            f"expected a unit of {kind} {DIMENSIONS[kind][0]}, found no unit", **where
+        )
+    try:
+        unit = _parse_units(_effective_unit(unit_text, kind))
+    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:
+        raise UnitError(f"unknown unit '{unit_text}' ({exc})", **where) from None
+    except Exception as exc:  # pint raises assorted parser errors on garbage
+        raise UnitError(
+            f"unreadable unit '{unit_text}' ({type(exc).__name__})", **where
+        ) from None
+    if unit.dimensionality != _dimensionality(kind):
+        raise UnitError(
+            f"expected a unit of {kind} {DIMENSIONS[kind][0]}, found '{unit_text}' "
+            f"{unit.dimensionality}",
+            **where,
+        )
+    if kind == "angle" and unit == ureg.dimensionless:
+        raise UnitError("expected an angle unit (deg or rad), found no unit", **where)
+    return unit_text
+
+
+@lru_cache(maxsize=512)
+def si_factor(unit_text: str, kind: str) -> tuple[float, float]:
+    """Return ``(scale, offset)`` with ``si = scale * value + offset`` for a unit.
+
+    Parameters
+    ----------
+    unit_text : str
+        A unit already accepted by :func:`parse_unit`.
+    kind : str
+        The kind of quantity (key of :data:`DIMENSIONS`).
+
+    Returns
+    -------
+    tuple of float
+        Multiplicative scale and additive offset to SI.
+    """
+    if kind == "dimensionless" and not unit_text.strip():
+        return 1.0, 0.0
+    unit = _parse_units(_effective_unit(unit_text, kind))
+    target = DIMENSIONS[kind][1] or "dimensionless"
+    zero = ureg.Quantity(0.0, unit).to(target).magnitude
+    one = ureg.Quantity(1.0, unit).to(target).magnitude
+    return one - zero, zero
+
+
+def to_si(value, unit_text: str, kind: str):
+    """Convert a number or array in ``unit_text`` to SI.
+
+    Parameters
+    ----------
+    value : float or numpy.ndarray
+        Magnitude in ``unit_text``.
+    unit_text : str
+        A unit accepted by :func:`parse_unit` for ``kind``.
+    kind : str
+        The kind of quantity.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The magnitude in SI (m, kg, s, N, rad...).
+    """
+    scale, offset = si_factor(unit_text, kind)
+    return value * scale + offset
+
+
+def from_si(value, unit_text: str, kind: str):
+    """Convert an SI number or array to ``unit_text`` (inverse of :func:`to_si`)."""
+    scale, offset = si_factor(unit_text, kind)
+    return (value - offset) / scale
+
+
+def parse_number_and_unit(
+    text: str,
+    kind: str,
+    *,
+    field: str | None = None,
+    source: str | None = None,
+    line: int | None = None,
+) -> tuple[float, str]:
+    """Split ``"28 ft"`` into its number and unit, checking the dimension.
+
+    Parameters
+    ----------
+    text : str
+        The value as written.
+    kind : str
+        The kind of quantity expected (key of :data:`DIMENSIONS`).
+    field, source, line : optional
+        Where the value was found, for the error message.
+
+    Returns
+    -------
+    tuple
+        ``(magnitude, unit_text)``, the magnitude in the unit as written.
+
+    Raises
+    ------
+    UnitError
+        No unit, an unknown unit or the wrong dimension.
+    ValueRangeError
+        The number is not a finite number.
+    """
+    where = {"field": field, "source": source, "line": line}
+    match = _NUMBER.match(text)
+    if match is None:
+        raise ValueRangeError(
+            f"expected a number with a unit, found '{text.strip()}'", **where
+        )
+    number = float(match.group(1))
+    if not math.isfinite(number):
+        raise ValueRangeError(f"expected a finite number, found '{text.strip()}'", **where)
+    unit_text = parse_unit(match.group(2), kind, **where)
+    return number, unit_text
+
+
+def format_quantity(value_si: float, unit_text: str, kind: str, digits: int = 12) -> str:
+    """Write an SI value in ``unit_text`` as ``"<number> <unit>"``.
+
+    Parameters
+    ----------
+    value_si : float
+        The value in SI.
+    unit_text : str
+        Target unit.
+    kind : str
+        The kind of quantity.
+    digits : int, optional
+        Significant digits.
+
+    Returns
+    -------
+    str
+        E.g. ``"28 ft"``.
+    """
+    number = from_si(value_si, unit_text, kind)
+    text = f"{number:.{digits}g}"
+    return f"{text} {unit_text}".strip()
