@@ -12,3 +12,44 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture
 def data_dir() -> Path:
     return DATA
+
+
+def _truth_pair():
+    """A plausible pair: phi falling from 1; a(T) from a continuity run with it."""
+    import numpy as np
+
+    from parashock.forward.reference import solve
+    from parashock.functions import InputFunctions
+    from parashock.options import ModelOptions
+
+    T = np.round(np.linspace(0, 1, 101), 12)
+    phi = 0.15 + 0.85 * (1 - T) ** 1.6
+    seed = InputFunctions(T, 0.012 + 0.988 * T**2, phi)
+    run = solve(seed, USAF44, ModelOptions(mode="continuity"), t_eval=lambda tf: tf * T)
+    return InputFunctions(T, run.history["area_ratio"].to_numpy(), phi)
+
+
+def _usaf44():
+    from parashock.conditions import Conditions
+
+    # C-9, D0 = 28 ft, W = 439 lbf, v_s = 225 ft/s, 6075 ft (1.02164 kg/m^3)
+    return Conditions(
+        nominal_diameter=28 * 0.3048,
+        suspended_mass=439 * 4.4482216152605 / 9.80665,
+        snatch_velocity=225 * 0.3048,
+        air_density=1.0216378,
+        filling_time=0.93,
+    )
+
+
+USAF44 = _usaf44()
+
+
+@pytest.fixture(scope="session")
+def usaf44():
+    return USAF44
+
+
+@pytest.fixture(scope="session")
+def truth_pair():
+    return _truth_pair()

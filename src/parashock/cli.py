@@ -46,6 +46,89 @@ def _add_units(parser):
     )
 
 
+# ------------------------------------------------------------------- shared options
+
+
+def _add_model_options(parser, modes=True):
+    from parashock.geometry import CAPS
+    from parashock.masses import APPARENT_MASS_MODELS
+    from parashock.options import INITIAL_PHASE_RULES, MODES
+
+    group = parser.add_argument_group("model options")
+    if modes:
+        group.add_argument(
+            "--mode",
+            choices=MODES,
+            default="prescribed_area",
+            help="forward mode (default prescribed_area, the paper's)",
+        )
+    group.add_argument(
+        "--cap",
+        choices=tuple(CAPS),
+        default="ellipsoidal",
+        help="cap of the canopy model (default ellipsoidal)",
+    )
+    group.add_argument(
+        "--apparent-mass",
+        choices=APPARENT_MASS_MODELS,
+        default="instantaneous",
+        help="apparent-mass model (default Eq. 19)",
+    )
+    group.add_argument(
+        "--initial-phase",
+        choices=INITIAL_PHASE_RULES,
+        default="fixed",
+        help="T_0 rule: fixed T_0 or D0/(2 v_s t_f) (default fixed)",
+    )
+    group.add_argument(
+        "--initial-phase-end",
+        type=float,
+        default=0.15,
+        help="T_0 of the fixed rule (default 0.15)",
+    )
+    group.add_argument(
+        "--end-time",
+        type=float,
+        default=1.5,
+        help="T_end of the forward integration (default 1.5)",
+    )
+
+
+def _model_options(args):
+    from parashock.options import ModelOptions
+
+    try:
+        return ModelOptions(
+            mode=getattr(args, "mode", "prescribed_area"),
+            cap=args.cap,
+            apparent_mass=args.apparent_mass,
+            initial_phase=args.initial_phase,
+            initial_phase_end=args.initial_phase_end,
+            end_time=args.end_time,
+        )
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _check_outputs(outputs, inputs):
+    from parashock.io.atomic import check_not_input
+    from parashock.io.dataset import dataset_files
+
+    paths = [Path(p) for p in inputs]
+    files = [p for p in paths if p.exists()]
+    try:
+        files += dataset_files([p for p in paths if p.is_dir()])
+    except ParashockError:
+        pass
+    check_not_input([Path(o) for o in outputs if o], files)
+
+
+def _progress(iterable, total, desc):
+    from tqdm.auto import tqdm
+
+    return tqdm(iterable, total=total, desc=desc, unit="test", disable=None, leave=False)
+
+
 # ----------------------------------------------------------------------------- convert
 
 
@@ -73,6 +156,245 @@ register(
     "convert a dataset between a folder of CSVs and one HDF5 file",
     _configure_convert,
     _run_convert,
+)
+
+
+# ----------------------------------------------------------------------------- extract
+
+
+def _degree(text: str):
+    from parashock.forcefit import DEGREE_CRITERIA
+
+    if text in DEGREE_CRITERIA:
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer or one of {', '.join(DEGREE_CRITERIA)}, found '{text}'"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a degree >= 1, found {value}")
+    return value
+
+
+def _configure_extract(p):
+    p.add_argument("dataset", nargs="+", help="record CSVs, folders, .h5 files")
+    p.add_argument("--out", required=True, help="folder for <test_id>.csv and .png")
+    p.add_argument(
+        "--force-degree",
+        type=_degree,
+        default="bic",
+        help="force fit degree, or bic, aic, cv (default bic)",
+    )
+    p.add_argument("--max-degree", type=int, default=20, help="largest degree tried (20)")
+    p.add_argument(
+        "--velocity",
+        choices=("load_equation", "paper_eq7"),
+        default="load_equation",
+        help="velocity from the impulse (default: "
+        "the load's equation of motion; paper_eq7: Eq. 7 as printed)",
+    )
+    p.add_argument(
+        "--blend-below",
+        type=float,
+        default=0.15,
+        help="T_b of the T -> 0 treatment of phi (default 0.15; 0 disables)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="write the tables only")
+    p.add_argument(
+        "--skip-bad",
+        action="store_true",
+        help="go on past records that cannot be read or extracted, listing them",
+    )
+    _add_units(p)
+    _add_model_options(p, modes=False)
+
+
+def _run_extract(args) -> int:
+    from parashock.exceptions import ExtractionError, InputError
+    from parashock.extraction import extract
+    from parashock.io import read_dataset
+    from parashock.io.atomic import write_files
+    from parashock.io.records import safe_name
+    from parashock.io.tables import format_extraction
+
+    out = Path(args.out)
+    _check_outputs([out], args.dataset)
+    options = _model_options(args)
+    dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
+    skipped = list(dataset.skipped)
+    results = []
+    for record in _progress(dataset.records, len(dataset.records), "extract"):
+        try:
+            results.append(
+                extract(
+                    record,
+                    force_degree=args.force_degree,
+                    max_degree=args.max_degree,
+                    velocity=args.velocity,
+                    blend_below=args.blend_below,
+                    options=options,
+                )
+            )
+        except (ExtractionError, InputError) as exc:
+            if not args.skip_bad:
+                raise
+            skipped.append((record.source or record.test_id, str(exc)))
+    peak_only = sum(len(m.records) for m in dataset.matrices)
+    if not results:
+        raise ExtractionError("no record could be extracted (records need force and area)")
+    files = {}
+    for result in results:
+        stem = safe_name(result.test_id)
+        text = format_extraction(result, args.units)
+        files[f"{stem}.csv"] = lambda p, text=text: p.write_text(text, encoding="utf-8")
+        if not args.no_plots:
+
+            def figure(p, result=result):
+                from parashock.plots.extraction_plots import plot_extraction
+
+                plot_extraction(result, p, units=args.units)
+
+            files[f"{stem}.png"] = figure
+    _check_outputs([out / name for name in files], args.dataset)
+    write_files(out, files)
+    print(f"extracted {len(results)} records into {out}")
+    if peak_only:
+        print(
+            f"left out {peak_only} test-matrix rows (peak values only, nothing to extract)"
+        )
+    for source, why in skipped:
+        print(f"skipped {source}: {' '.join(why.split())}")
+    return 0
+
+
+register(
+    "extract",
+    "extract each record's area and inflow functions (tables and figures)",
+    _configure_extract,
+    _run_extract,
+)
+
+
+# ----------------------------------------------------------------------------- predict
+
+_PREDICT_FIELDS = {
+    "nominal_diameter": "nominal diameter D0, e.g. '28 ft' (required)",
+    "suspended_weight": "suspended weight W, e.g. '439 lbf' (or --suspended-mass)",
+    "suspended_mass": "suspended mass, e.g. '199 kg'",
+    "snatch_velocity": "snatch velocity, e.g. '225 ft/s' (required)",
+    "altitude": "altitude, e.g. '6075 ft' (or --air-density)",
+    "air_density": "air density, e.g. '0.00198 slug/ft^3'",
+    "filling_time": "impose the filling time, e.g. '0.93 s' (prescribed_area mode)",
+    "suspension_line_length": "suspension line length (default D0)",
+    "parachute_weight": "parachute weight (default 0)",
+    "parachute_mass": "parachute mass (default 0)",
+    "trajectory_angle": "trajectory angle from the vertical (default 90 deg)",
+    "load_drag_area": "load drag area (default 0)",
+    "drag_coefficient": "C_Dp on the projected area (default 1.786)",
+    "trajectory": "free (field drop, default) or fixed (guided, wind tunnel)",
+}
+
+
+def _configure_predict(p):
+    group = p.add_argument_group("conditions (quantities with their units)")
+    for key, help_text in _PREDICT_FIELDS.items():
+        group.add_argument(
+            "--" + key.replace("_", "-"), dest=key, metavar="Q", help=help_text
+        )
+    p.add_argument(
+        "--functions", help="function table (default: the shipped unique functions)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="write the force-time history (CSV)")
+    p.add_argument("--plot", help="write a figure of force, velocity and area (PNG)")
+    _add_units(p)
+    _add_model_options(p)
+
+
+def _conditions_from_args(args):
+    from parashock.exceptions import InputError
+    from parashock.io.fields import conditions_from_fields
+
+    fields = {k: getattr(args, k) for k in _PREDICT_FIELDS if getattr(args, k) is not None}
+    try:
+        return conditions_from_fields(fields, source="command line", require_test_id=False)
+    except InputError as exc:
+        option = "--" + (exc.field or "").replace("_", "-")
+        raise UsageError(f"option {option}: {exc.message}") from None
+
+
+def _functions_path(args):
+    from parashock.data import shipped_functions_path
+
+    if args.functions:
+        return Path(args.functions)
+    path = shipped_functions_path()
+    if path is None:
+        raise UsageError(
+            "expected --functions TABLE: this installation ships no unique functions yet"
+        )
+    return path
+
+
+def _run_predict(args) -> int:
+    import json
+
+    from parashock.forward.reference import solve
+    from parashock.functions import read_functions
+    from parashock.io.atomic import atomic_write_text
+    from parashock.io.tables import format_history, unit_table
+    from parashock.units import from_si
+
+    conditions = _conditions_from_args(args)
+    options = _model_options(args)
+    table = _functions_path(args)
+    _check_outputs([args.out, args.plot], [table])
+    functions = read_functions(table)
+    imposed = "measured" if conditions.filling_time is not None else None
+    if imposed and options.mode == "continuity":
+        raise UsageError("option --filling-time: continuity mode computes t_f itself")
+    result = solve(functions, conditions, options, filling_time=imposed)
+    u = unit_table(args.units)
+
+    def q(value, kind):
+        return {"value": float(from_si(value, u[kind], kind)), "unit": u[kind]}
+
+    summary = {
+        "max_force": q(result.max_force, "force"),
+        "peak_time": q(result.peak_time, "time"),
+        "filling_time": q(result.filling_time, "time"),
+        "opening_force_factor": {"value": result.opening_force_factor, "unit": ""},
+        "velocity_at_fill": q(result.velocity_at_fill, "velocity"),
+        "mode": options.mode,
+        "filling_time_source": "imposed" if imposed else "continuity",
+        "functions": str(table),
+    }
+    if args.out:
+        atomic_write_text(
+            Path(args.out), format_history(result, args.units, {"functions": str(table)})
+        )
+    if args.plot:
+        from parashock.plots.forward_plots import plot_history
+
+        plot_history(result, args.plot, units=args.units)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key in ("max_force", "peak_time", "filling_time", "velocity_at_fill"):
+            item = summary[key]
+            print(f"{key:22s} {item['value']:.6g} {item['unit']}")
+        print(f"{'opening_force_factor':22s} {result.opening_force_factor:.4f}")
+        print(f"{'mode':22s} {options.mode} (t_f {summary['filling_time_source']})")
+    return 0
+
+
+register(
+    "predict",
+    "predict the force-time history of a parachute from unique functions",
+    _configure_predict,
+    _run_predict,
 )
 
 

@@ -1,0 +1,317 @@
+"""Extraction of the input functions from one test record (paper Section III).
+
+:func:`extract` runs the whole inverse half of the method on one record:
+
+1. force: least-squares polynomial F(T) (:mod:`parashock.forcefit`);
+2. velocity: impulse equation, Eq. 7, or the load's equation of motion
+   (:mod:`parashock.velocity`);
+3. area: smooth, monotone fit of the film samples, a(T) = Sp / Sp(T = 1)
+   (:mod:`parashock.areafit`), and the canopy geometry, Eqs. 8-10, 20-21
+   (:mod:`parashock.geometry`), with d(V/V_max)/dT by the chain rule;
+4. inflow: Eqs. 11-12 (:mod:`parashock.inflow`), blended to phi(0) = 1 below T_b.
+
+The result holds the per-test function table on a grid of T and every fit's
+diagnostics; :meth:`ExtractionResult.functions` gives the test's own pair of input
+functions for the forward model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from parashock.areafit import AreaFit, fit_area
+from parashock.exceptions import ExtractionError, GeometryDomainError
+from parashock.forcefit import ForceFit, fit_force
+from parashock.functions import InputFunctions
+from parashock.geometry import CanopyGeometry
+from parashock.inflow import blend_initial, inflow_ratio
+from parashock.io.records import TestRecord
+from parashock.options import ModelOptions
+from parashock.velocity import VelocityHistory, impulse_velocity
+
+__all__ = ["ExtractionResult", "extract", "DEFAULT_GRID", "EXTRACTION_COLUMNS"]
+
+DEFAULT_GRID = np.round(np.linspace(0.0, 1.0, 101), 12)
+"""The default grid of T: 0 to 1 by 0.01."""
+
+#: Columns of the per-test function table, with their meaning.
+EXTRACTION_COLUMNS = {
+    "T": "dimensionless time t/t_f",
+    "force": "force fit [N]",
+    "velocity_ratio": "v/v_s",
+    "projected_area_ratio": "Sp/S0 (the area fit)",
+    "area_ratio": "a = Sp/Sp(T=1)",
+    "inlet_diameter_ratio": "d/D0",
+    "inlet_area_ratio": "S_in/S0",
+    "volume_ratio": "V/V_max",
+    "volume_rate": "d(V/V_max)/dT",
+    "inflow_ratio": "phi = v_in*/v",
+    "blended": "phi replaced by the T -> 0 treatment",
+}
+
+
+@dataclass
+class ExtractionResult:
+    """The input functions of one test and how they were obtained.
+
+    Attributes
+    ----------
+    test_id : str
+        The record's test id.
+    record : TestRecord
+        The record extracted from.
+    table : pandas.DataFrame
+        The columns of :data:`EXTRACTION_COLUMNS` on the grid of T (SI for
+        ``force``).
+    force_fit : ForceFit
+    area_fit : AreaFit
+    velocity : VelocityHistory
+    options : ModelOptions
+    blend_below : float
+        T_b. [-]
+    settings : dict
+        The choices made (degree rule, velocity method...).
+    """
+
+    test_id: str
+    record: TestRecord
+    table: pd.DataFrame
+    force_fit: ForceFit
+    area_fit: AreaFit
+    velocity: VelocityHistory
+    options: ModelOptions
+    blend_below: float
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def conditions(self):
+        """The record's conditions."""
+        return self.record.conditions
+
+    def functions(self) -> InputFunctions:
+        """The test's own pair a(T), phi(T) as :class:`InputFunctions`."""
+        return InputFunctions(
+            self.table["T"].to_numpy(),
+            self.table["area_ratio"].to_numpy(),
+            self.table["inflow_ratio"].to_numpy(),
+            metadata={"method": "extract", "tests": self.test_id},
+        )
+
+    def diagnostics(self) -> dict:
+        """Fit diagnostics (SI): force degree and RMS, area RMS, monotone flag..."""
+        return {
+            "force_fit_degree": self.force_fit.degree,
+            "force_fit_criterion": self.force_fit.criterion,
+            "force_fit_rms": self.force_fit.residual_rms,
+            "force_fit_samples": self.force_fit.n_samples,
+            "area_fit_rms": self.area_fit.residual_rms,
+            "area_fit_samples": self.area_fit.n_samples,
+            "area_fit_monotone": self.area_fit.monotone,
+            "area_at_fill": float(self.area_fit(1.0)),
+            "velocity_method": self.velocity.method,
+            "blend_below": self.blend_below,
+        }
+
+
+def _area_samples(record: TestRecord, tf: float, max_start: float):
+    t, sp = record.area_trace()
+    if t.size == 0:
+        raise ExtractionError(
+            f"record '{record.test_id}' ({record.source}): the inflow step needs "
+            "projected_area (or projected_diameter) samples, found force only"
+        )
+    T = t / tf
+    if T.max() < 1.0:
+        raise ExtractionError(
+            f"record '{record.test_id}' ({record.source}): expected area samples up to "
+            f"T = 1 (t = t_f = {tf:.4g} s), found the last at T = {T.max():.3g}"
+        )
+    if T.min() > max_start:
+        raise ExtractionError(
+            f"record '{record.test_id}' ({record.source}): expected area samples from "
+            f"T <= {max_start:g}, found the first at T = {T.min():.3g}"
+        )
+    # the fill ends at T = 1: later samples (a fully open, breathing canopy) would
+    # round off the corner of the area history there
+    keep = T <= 1.0 + 1e-9
+    return T[keep], sp[keep]
+
+
+def extract(
+    record: TestRecord,
+    *,
+    grid=None,
+    force_degree: int | str = "bic",
+    max_degree: int = 20,
+    velocity: str = "load_equation",
+    area_monotone: bool | str = "auto",
+    blend_below: float = 0.15,
+    options: ModelOptions | None = None,
+    max_area_start: float = 0.05,
+) -> ExtractionResult:
+    """Extract the area and inflow functions of one test record (Section III).
+
+    Parameters
+    ----------
+    record : TestRecord
+        A record with force and projected-area samples and a filling time.
+    grid : array_like, optional
+        Grid of T from 0 to 1 (default 0 to 1 by 0.01).
+    force_degree : int or {"bic", "aic", "cv"}, optional
+        Polynomial degree of the force fit, or the rule that chooses it.
+    max_degree : int, optional
+        Largest degree tried.
+    velocity : {"load_equation", "paper_eq7"}, optional
+        How v(T) follows from the force (see :mod:`parashock.velocity`).
+    area_monotone : {"auto", True, False}, optional
+        Monotone constraint of the area fit.
+    blend_below : float, optional
+        T_b: below it phi is replaced by the blend to phi(0) = 1 (0 disables).
+    options : ModelOptions, optional
+        The canopy model (cap, apparent mass, T_0 rule, gravity) shared with the
+        forward solver.
+    max_area_start : float, optional
+        Latest T of the first area sample.
+
+    Returns
+    -------
+    ExtractionResult
+
+    Raises
+    ------
+    ExtractionError
+        No force, no area samples, area samples that stop before T = 1, no
+        filling time, or a velocity that reaches zero.
+    """
+    options = options or ModelOptions()
+    c = record.conditions
+    label = f"record '{record.test_id}' ({record.source})"
+    if not record.has_force:
+        raise ExtractionError(f"{label}: expected force samples, found none")
+    tf = c.filling_time
+    if tf is None:
+        raise ExtractionError(f"{label}: extraction needs the header key 'filling_time'")
+    grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
+    if abs(grid[0]) > 1e-12 or abs(grid[-1] - 1) > 1e-12 or np.any(np.diff(grid) <= 0):
+        raise ValueError("grid: expected strictly increasing T from 0 to 1")
+    T_area, sp = _area_samples(record, tf, max_area_start)
+
+    t_force, f_force = record.force_trace()
+    T_force = t_force / tf
+    inside = T_force <= 1.0 + 1e-12
+    force_fit = fit_force(
+        T_force[inside],
+        f_force[inside],
+        force_degree,
+        max_degree=max_degree,
+        domain=(0.0, 1.0),
+    )
+    area_fit = fit_area(T_area, sp, monotone=area_monotone, domain=(0.0, 1.0))
+    sp_full = float(area_fit(1.0))
+    if not sp_full > 0:
+        raise ExtractionError(f"{label}: the area fit at T = 1 is not positive")
+
+    def area(T):
+        return area_fit(T) / sp_full
+
+    def area_rate(T):
+        return area_fit.derivative(T) / sp_full
+
+    h = 1e-4
+    probes = (
+        np.array([blend_below - h, blend_below, blend_below + h]) if blend_below > 0 else []
+    )
+    v_grid = np.unique(np.concatenate([grid, probes]))
+    vel = impulse_velocity(
+        v_grid,
+        force_fit,
+        c,
+        filling_time=tf,
+        method=velocity,
+        area=(area, area_rate),
+        options=options,
+    )
+    geometry = CanopyGeometry(c.nominal_diameter, c.line_length, options.cap)
+
+    def pipeline(T, v):
+        a = area(T)
+        a_pos = np.maximum(a, 0.0)
+        dp = geometry.max_projected_diameter * np.sqrt(a_pos)
+        try:
+            d, s_in, volume, dvolume = geometry.evaluate(dp)
+        except GeometryDomainError as exc:
+            raise ExtractionError(f"{label}: {exc}") from None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ddp = np.where(
+                a_pos > 0,
+                geometry.max_projected_diameter * area_rate(T) / (2 * np.sqrt(a_pos)),
+                0.0,
+            )
+        volume_rate = dvolume * ddp / geometry.max_volume
+        s0 = geometry.nominal_area
+        phi = inflow_ratio(
+            volume_rate,
+            s_in / s0,
+            v / c.snatch_velocity,
+            geometry.max_volume,
+            s0,
+            c.snatch_velocity,
+            tf,
+        )
+        return a, d, s_in, volume, volume_rate, phi
+
+    a, d, s_in, volume, volume_rate, phi = pipeline(v_grid, vel.velocity)
+    on_grid = np.searchsorted(v_grid, grid)
+    s0 = geometry.nominal_area
+    phi_grid = phi[on_grid]
+    blended = np.zeros(grid.shape, dtype=bool)
+    if blend_below > 0:
+        k = np.searchsorted(v_grid, probes)
+        value = float(phi[k[1]])
+        slope = float((phi[k[2]] - phi[k[0]]) / (2 * h))
+        if not (np.isfinite(value) and np.isfinite(slope)):
+            raise ExtractionError(
+                f"{label}: the inflow function is undefined at T_b = {blend_below}"
+            )
+        phi_grid, blended = blend_initial(grid, phi_grid, blend_below, slope, value)
+    bad = ~np.isfinite(phi_grid)
+    if np.any(bad):
+        raise ExtractionError(
+            f"{label}: the inflow function is undefined at T = {grid[bad][0]:.3g} (zero "
+            "inlet area or velocity); raise blend_below"
+        )
+    table = pd.DataFrame(
+        {
+            "T": grid,
+            "force": force_fit(grid),
+            "velocity_ratio": vel.velocity[on_grid] / c.snatch_velocity,
+            "projected_area_ratio": area_fit(grid) / s0,
+            "area_ratio": a[on_grid],
+            "inlet_diameter_ratio": d[on_grid] / c.nominal_diameter,
+            "inlet_area_ratio": s_in[on_grid] / s0,
+            "volume_ratio": volume[on_grid] / geometry.max_volume,
+            "volume_rate": volume_rate[on_grid],
+            "inflow_ratio": phi_grid,
+            "blended": blended,
+        }
+    )
+    return ExtractionResult(
+        test_id=record.test_id,
+        record=record,
+        table=table,
+        force_fit=force_fit,
+        area_fit=area_fit,
+        velocity=vel,
+        options=options,
+        blend_below=blend_below,
+        settings={
+            "force_degree": force_degree,
+            "max_degree": max_degree,
+            "velocity": velocity,
+            "area_monotone": area_monotone,
+            "filling_time": tf,
+        },
+    )

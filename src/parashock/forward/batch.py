@@ -1,0 +1,688 @@
+"""Batch forward solver: many cases at once, integrated with numpy arrays.
+
+The same equations as the reference solver (:mod:`parashock.forward.model`),
+integrated by the classical fourth-order Runge-Kutta method with fixed steps in T,
+cases along one axis. The steps are aligned with the knots of the function table
+(``steps_per_interval`` steps per table interval) and with the segment boundaries
+T_0 and 1, so that the piecewise-cubic input functions are smooth inside every step
+and the method keeps its order. In ``prescribed_area`` mode a(T), the masses and the
+inlet area depend on T only and are evaluated once per pass for all cases.
+
+The filling time is found per case by a safeguarded secant iteration on the same
+continuity condition as the reference solver: ``prescribed_area``,
+t_f * integral S_in phi v dT = V(1) - V(0); ``continuity``, Dp(T = 1) = Dp_max, with
+the continuity rate held at its Dp_max value beyond it so that the condition is
+smooth in t_f (Dp grows strictly, so this is "Dp first reaches Dp_max at T = 1").
+The force peak is refined between nodes on the cubic Hermite interpolant of the
+states (:mod:`parashock.forward.peaks`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from parashock.conditions import Conditions
+from parashock.exceptions import ConditionsError, FunctionTableError, SolverError
+from parashock.forward.model import (
+    MAX_INITIAL_PHASE_END,
+    Cases,
+    continuity_rate,
+    dynamics,
+    initial_phase_end,
+    mass_terms,
+)
+from parashock.forward.peaks import segment_peaks
+from parashock.forward.results import BatchResult
+from parashock.functions import InputFunctions
+from parashock.options import ModelOptions
+
+__all__ = ["solve_batch"]
+
+_STALL = 1e3  # residual sentinel of a pass whose load stopped (t_f far too large)
+_INITIAL, _INFLATION, _OPEN = 0, 1, 2
+
+
+class _Stack:
+    """Several function pairs on one grid, evaluated per case."""
+
+    def __init__(self, functions: Sequence[InputFunctions]):
+        grid = functions[0].T
+        for f in functions[1:]:
+            if f.T.shape != grid.shape or not np.array_equal(f.T, grid):
+                raise FunctionTableError(
+                    "expected every function pair of a batch on one grid of T, found "
+                    "different grids (resample them with InputFunctions.on_grid)",
+                    field="T",
+                )
+        self.grid = grid
+        area = np.stack([f.area_ratio for f in functions], axis=1)
+        inflow = np.stack([f.inflow_ratio for f in functions], axis=1)
+        self.area = CubicSpline(grid, area, axis=0)
+        self.area_rate = self.area.derivative()
+        self.inflow = CubicSpline(grid, inflow, axis=0)
+        self.a0 = area[0]
+        self.a_max = area.max(axis=0)
+
+    def evaluate(self, T, pair, which):
+        """Values of ``which`` splines at T: shared T (m,) or per case T (m, n)."""
+        splines = [getattr(self, name) for name in which]
+        T = np.asarray(T, dtype=float)
+        if T.ndim == 1:
+            return [s(T)[:, pair] for s in splines]
+        return [_pp_diagonal(s, T, pair) for s in splines]
+
+
+def _pp_diagonal(spline, T, pair):
+    """Evaluate a stacked piecewise cubic at per-case times T (m, n), case j -> pair."""
+    x = spline.x
+    idx = np.clip(np.searchsorted(x, T, side="right") - 1, 0, x.size - 2)
+    dx = T - x[idx]
+    c = spline.c  # (order, intervals, pairs)
+    cols = np.broadcast_to(pair[None, :], T.shape)
+    out = c[0, idx, cols]
+    for k in range(1, c.shape[0]):
+        out = out * dx + c[k, idx, cols]
+    return out
+
+
+def _refine(points: np.ndarray, steps: int) -> np.ndarray:
+    """Subdivide each interval of ``points`` into ``steps`` equal steps."""
+    fractions = np.arange(steps) / steps
+    inner = (points[:-1, None] + np.diff(points)[:, None] * fractions[None, :]).ravel()
+    return np.append(inner, points[-1])
+
+
+class _Chunk:
+    """A chunk of cases solved together."""
+
+    def __init__(self, stack, pair, cases: Cases, steps: int):
+        self.stack = stack
+        self.pair = pair
+        self.cases = cases
+        self.options = cases.options
+        self.steps = steps
+        self.continuity = self.options.mode == "continuity"
+        geometry = cases.geometry
+        self.dp_max = geometry.max_projected_diameter
+        h_knot = float(np.min(np.diff(stack.grid)))
+        self.h = h_knot / steps
+        if self.continuity:
+            if self.options.initial_diameter is not None:
+                dp0 = np.full(cases.n, self.options.initial_diameter)
+            else:
+                dp0 = self.dp_max * np.sqrt(stack.a0[pair])
+            if np.any(dp0 <= 0) or np.any(dp0 >= self.dp_max):
+                k = int(np.flatnonzero((dp0 <= 0) | (dp0 >= self.dp_max))[0])
+                raise ConditionsError(
+                    f"case {k}: expected 0 < Dp(0) < Dp_max = {self.dp_max[k]:.6g} m, "
+                    f"found {dp0[k]:.6g} m",
+                    field="initial_diameter",
+                )
+            self.z0 = dp0
+        else:
+            geometry.check(self.dp_max * np.sqrt(stack.a_max[pair]))
+            v_full = geometry.volume(self.dp_max)
+            v_zero = geometry.volume(self.dp_max * np.sqrt(stack.a0[pair]))
+            self.volume_gain = v_full - v_zero
+            self.z0 = np.zeros(cases.n)
+
+    # ------------------------------------------------------------------ nodes
+
+    def nodes(self, lo, hi):
+        """Node times of a segment: shared (K,) when lo, hi are common, else (n, K)."""
+        lo, hi = np.broadcast_arrays(
+            np.atleast_1d(np.asarray(lo, dtype=float)),
+            np.atleast_1d(np.asarray(hi, dtype=float)),
+        )
+        grid = self.stack.grid
+        if np.all(lo == lo.flat[0]) and np.all(hi == hi.flat[0]):
+            a, b = float(lo.flat[0]), float(hi.flat[0])
+            if b <= 1.0:
+                inner = grid[(grid > a + 1e-12) & (grid < b - 1e-12)]
+                points = np.concatenate([[a], inner, [b]])
+                return _refine(points, self.steps)
+            count = max(1, math.ceil((b - a) / self.h - 1e-9))
+            return np.linspace(a, b, count + 1)
+        if np.all(hi <= 1.0):
+            # knot-aligned nodes per case; shorter rows are padded with zero-length
+            # steps at their end (an RK4 step of length 0 changes nothing)
+            rows = []
+            for a, b in zip(lo, hi, strict=True):
+                inner = grid[(grid > a + 1e-12) & (grid < b - 1e-12)]
+                rows.append(_refine(np.concatenate([[a], inner, [b]]), self.steps))
+            width = max(r.size for r in rows)
+            return np.array([np.pad(r, (0, width - r.size), mode="edge") for r in rows])
+        span = float(np.max(hi - lo))
+        count = max(1, math.ceil(span / self.h - 1e-9))
+        s = np.linspace(0.0, 1.0, count + 1)
+        return lo[:, None] + (hi - lo)[:, None] * s[None, :]
+
+    # --------------------------------------------------------------- physics
+
+    def stage_values(self, kind, T, cases, pair):
+        """Per-T inputs at the stage times: (a, da/dT, phi, S_in, masses) or None."""
+        if kind == _OPEN:
+            return None
+        if self.continuity:
+            (phi,) = self.stack.evaluate(T, pair, ("inflow",))
+            return {"phi": phi}
+        a, rate, phi = self.stack.evaluate(T, pair, ("area", "area_rate", "inflow"))
+        dp = cases.geometry.max_projected_diameter * np.sqrt(a)
+        inlet = cases.geometry.inlet_area(dp, check=False)
+        TT = T if np.ndim(T) == 2 else T[:, None]
+        masses = mass_terms(cases, TT, a, rate, kind != _INITIAL)
+        return {"a": a, "rate": rate, "phi": phi, "inlet": inlet, "masses": masses}
+
+    def derivatives(self, kind, T, y, tf, values, cases):
+        """dy/dT for the states y = (v, theta, z) of the cases, and the dynamics."""
+        v, theta, z = y
+        if kind == _OPEN:
+            one = np.ones_like(v)
+            dyn = dynamics(cases, T, v, theta, one, 0.0 * one, tf, True, open_canopy=True)
+            return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, 0.0 * one), dyn, one
+        if self.continuity:
+            dp, rate = continuity_rate(cases, z, values["phi"], v, hold=True)
+            a = (dp / cases.geometry.max_projected_diameter) ** 2
+            a_rate = 2 * dp / cases.geometry.max_projected_diameter**2 * rate * tf
+            dyn = dynamics(cases, T, v, theta, a, a_rate, tf, kind != _INITIAL)
+            return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, tf * rate), dyn, a
+        a = values["a"]
+        dyn = dynamics(
+            cases, T, v, theta, a, values["rate"], tf, kind != _INITIAL, values["masses"]
+        )
+        dz = values["inlet"] * values["phi"] * v
+        return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dz), dyn, a
+
+    def integrate(self, kind, nodes, y0, tf, cases, pair, store):
+        """RK4 over the nodes; returns node states (3, n, K) or the end state."""
+        n = cases.n
+        shared = nodes.ndim == 1
+        k_count = nodes.shape[-1]
+        # stage times: nodes and midpoints interleaved, P[2j] = T_j, P[2j+1] = T_j+h/2
+        if shared:
+            stage_t = np.empty(2 * k_count - 1)
+            stage_t[0::2] = nodes
+            stage_t[1::2] = 0.5 * (nodes[:-1] + nodes[1:])
+            values = self.stage_values(kind, stage_t, cases, pair)
+        else:
+            stage_t = np.empty((n, 2 * k_count - 1))
+            stage_t[:, 0::2] = nodes
+            stage_t[:, 1::2] = 0.5 * (nodes[:, :-1] + nodes[:, 1:])
+            values = self.stage_values(kind, stage_t.T, cases, pair)
+
+        def at(p):
+            if values is None:
+                return None
+            out = {}
+            for key, val in values.items():
+                if key == "masses":
+                    out[key] = tuple(m[p] for m in val)
+                else:
+                    out[key] = val[p]
+            return out
+
+        def t_at(p):
+            return stage_t[p] if shared else stage_t[:, p]
+
+        y = [np.array(c, dtype=float) for c in y0]
+        stalled = np.full(n, np.inf)
+        if store:
+            out = np.empty((3, n, k_count))
+            out[:, :, 0] = y
+        for j in range(k_count - 1):
+            h = nodes[j + 1] - nodes[j] if shared else nodes[:, j + 1] - nodes[:, j]
+            v1, v2, v4 = at(2 * j), at(2 * j + 1), at(2 * j + 2)
+            t1, t2, t4 = t_at(2 * j), t_at(2 * j + 1), t_at(2 * j + 2)
+            k1, _, _ = self.derivatives(kind, t1, y, tf, v1, cases)
+            k2, _, _ = self.derivatives(
+                kind, t2, [y[i] + 0.5 * h * k1[i] for i in range(3)], tf, v2, cases
+            )
+            k3, _, _ = self.derivatives(
+                kind, t2, [y[i] + 0.5 * h * k2[i] for i in range(3)], tf, v2, cases
+            )
+            k4, _, _ = self.derivatives(
+                kind, t4, [y[i] + h * k3[i] for i in range(3)], tf, v4, cases
+            )
+            y = [y[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(3)]
+            bad = ~(y[0] > 1e-6 * cases.snatch_velocity)
+            if np.any(bad):
+                newly = bad & ~np.isfinite(stalled)
+                stalled[newly] = t4 if shared else t4[newly]
+                y[0] = np.where(bad, 1e-6 * cases.snatch_velocity, y[0])
+                y[1] = np.where(np.isfinite(y[1]), y[1], 0.0)
+            if store:
+                out[:, :, j + 1] = y
+        return (out if store else np.array(y)), stalled
+
+    # ----------------------------------------------------------- filling time
+
+    def residual(self, tf, index):
+        """Continuity condition of the cases ``index`` at filling times ``tf``."""
+        cases = self.cases.take(index)
+        pair = self.pair[index]
+        t0 = initial_phase_end(cases, tf)
+        y = np.array([cases.snatch_velocity, cases.trajectory_angle, self.z0[index]])
+        stalled = np.full(cases.n, np.inf)
+        for kind, lo, hi in ((_INITIAL, 0.0, t0), (_INFLATION, t0, 1.0)):
+            if np.all(np.asarray(hi) <= np.asarray(lo)):
+                continue
+            y, s = self.integrate(kind, self.nodes(lo, hi), y, tf, cases, pair, False)
+            stalled = np.minimum(stalled, s)
+        if self.continuity:
+            r = y[2] / cases.geometry.max_projected_diameter - 1.0
+            full = r >= 0
+        else:
+            r = tf * y[2] / self.volume_gain[index] - 1.0
+            full = np.ones(cases.n, dtype=bool)
+        stall = np.isfinite(stalled)
+        hopeless = stall & ~full  # the load stops before the canopy fills
+        r = np.where(stall, _STALL, r)
+        return r, hopeless, stalled
+
+    def first_guess(self, index):
+        """t_f estimates: prescribed, dV / (v_s int S_in phi dT); continuity, 8 D0/v_s."""
+        cases = self.cases.take(index)
+        if self.continuity:
+            return 8.0 * cases.nominal_diameter / cases.snatch_velocity
+        nodes = self.nodes(0.0, 1.0)
+        values = self.stage_values(_INFLATION, nodes, cases, self.pair[index])
+        integrand = values["inlet"] * values["phi"]
+        integral = np.trapezoid(integrand, nodes, axis=0)
+        return self.volume_gain[index] / (cases.snatch_velocity * integral)
+
+    def solve_filling_time(self, tol, max_iterations):
+        """t_f of every case: safeguarded secant iteration on the continuity condition.
+
+        The iteration stops when the next secant step is below ``tol`` relative
+        (superlinear convergence: the step bounds the error of the point it leads
+        to) and takes that point.
+        """
+        n = self.cases.n
+        all_idx = np.arange(n)
+        x0 = self.first_guess(all_idx)
+        r0, hopeless, _ = self.residual(x0, all_idx)
+        failures = {
+            int(k): "the load stops before the canopy fills"
+            for k in np.flatnonzero(hopeless)
+        }
+        # second point: a one-step model of the condition
+        if self.continuity:
+            growth = np.log(self.dp_max / self.z0)
+            x1 = x0 / (1.0 + np.log1p(np.maximum(r0, -0.9)) / growth)
+        else:
+            # the fixed point t_f = dV / int S_in phi v dT, exact if v did not depend on t_f
+            x1 = x0 / (1.0 + np.maximum(r0, -0.5))
+        x1 = np.where(r0 >= _STALL, x0 / 2, x1)
+        lo = np.where(r0 < 0, x0, 0.0)
+        hi = np.where(r0 > 0, x0, np.inf)
+        xa, ra, xb = x0, r0, x1
+        done = np.zeros(n, dtype=bool)
+        done[list(failures)] = True
+        tf = np.full(n, np.nan)
+        evaluations = np.ones(n, dtype=int)
+        for _ in range(max_iterations):
+            active = np.flatnonzero(~done)
+            if active.size == 0:
+                break
+            r_act, hopeless, _ = self.residual(xb[active], active)
+            evaluations[active] += 1
+            for k in active[hopeless]:
+                failures[int(k)] = "the load stops before the canopy fills"
+                done[k] = True
+            rb = np.zeros(n)
+            rb[active] = r_act
+            live = ~done
+            lo = np.where(live & (rb < 0), np.maximum(lo, xb), lo)
+            hi = np.where(live & (rb > 0), np.minimum(hi, xb), hi)
+            # next point: secant inside the bracket, else bisection or expansion
+            with np.errstate(divide="ignore", invalid="ignore"):
+                secant = xb - rb * (xb - xa) / (rb - ra)
+            inside = np.isfinite(secant) & (secant > lo) & (secant < hi) & (rb < _STALL)
+            bracketed = np.isfinite(hi) & (lo > 0)
+            fallback = np.where(
+                bracketed,
+                np.sqrt(np.where(lo > 0, lo, 1.0) * np.where(np.isfinite(hi), hi, 1.0)),
+                np.where(rb > 0, xb / 2, xb * 2),
+            )
+            xn = np.where(inside, secant, fallback)
+            exact = live & (rb == 0)
+            small = live & inside & (np.abs(xn - xb) <= tol * xb)
+            tf = np.where(exact, xb, np.where(small, xn, tf))
+            done |= exact | small
+            xa, ra = np.where(done, xa, xb), np.where(done, ra, rb)
+            xb = np.where(done, xb, xn)
+        active = np.flatnonzero(~done)
+        for k in active:
+            failures[int(k)] = (
+                f"no filling time found in {max_iterations} iterations (last t_f = "
+                f"{xb[k]:.4g} s; a load this light for the canopy stops within one "
+                "fixed step: use the reference solver)"
+            )
+        for k in failures:
+            tf[k] = np.nan
+        return tf, failures, evaluations
+
+    # --------------------------------------------------------------- final pass
+
+    def run(self, tf, histories):
+        """Integrate every segment at the filling times ``tf`` and summarise."""
+        cases = self.cases
+        n = cases.n
+        t0 = initial_phase_end(cases, tf)
+        y = np.array([cases.snatch_velocity, cases.trajectory_angle, self.z0])
+        segments = []
+        failures = {}
+        stalled = np.full(n, np.inf)
+        for kind, lo, hi in (
+            (_INITIAL, 0.0, t0),
+            (_INFLATION, t0, 1.0),
+            (_OPEN, 1.0, self.options.end_time),
+        ):
+            if kind == _OPEN and self.continuity:
+                y = y.copy()
+                y[2] = self.dp_max
+            nodes = self.nodes(lo, hi)
+            states, s = self.integrate(kind, nodes, y, tf, cases, self.pair, True)
+            stalled = np.minimum(stalled, s)
+            y = states[:, :, -1]
+            segments.append((kind, nodes, states))
+        for k in np.flatnonzero(np.isfinite(stalled)):
+            failures[int(k)] = f"the velocity fell to zero at T = {stalled[k]:.4g}"
+        if self.options.initial_phase == "transit":
+            for k in np.flatnonzero(t0 >= MAX_INITIAL_PHASE_END):
+                failures[int(k)] = f"T_0 = D0/(2 v_s t_f) reaches {t0[k]:.3g}: no inflation"
+        # dynamics at every node (one-sided at the segment boundaries)
+        node_list, force_list, evaluators, derived = [], [], [], []
+        for kind, nodes, states in segments:
+            full_nodes = (
+                np.broadcast_to(nodes, (n, nodes.shape[-1])) if nodes.ndim == 1 else nodes
+            )
+            tt = full_nodes.T  # (K, n)
+            values = self.stage_values(
+                kind, nodes if nodes.ndim == 1 else tt, cases, self.pair
+            )
+            yk = [states[i].T for i in range(3)]  # (K, n)
+            (dv, dth, dz), dyn, a = self.derivatives(kind, tt, yk, tf, values, cases)
+            node_list.append(full_nodes)
+            force_list.append(np.asarray(dyn.force).T.copy())
+            derived.append((kind, full_nodes, states, (dv.T, dth.T, dz.T), dyn, a))
+
+            def force_at(
+                T,
+                k,
+                idx,
+                kind=kind,
+                full_nodes=full_nodes,
+                states=states,
+                slopes=(dv.T, dth.T, dz.T),
+            ):
+                return self._hermite_force(kind, T, k, idx, full_nodes, states, slopes, tf)
+
+            evaluators.append(force_at)
+        t_peak, f_max = segment_peaks(node_list, force_list, evaluators)
+        # v at T = 1: the end of the inflation segment
+        v_fill = segments[1][2][0, :, -1]
+        result = {
+            "max_force": f_max,
+            "peak_time": t_peak * tf,
+            "filling_time": tf,
+            "velocity_at_fill": v_fill,
+            "opening_force_factor": f_max / cases.reference_force(),
+            "initial_phase_end": t0,
+        }
+        hist = None
+        if histories:
+            hist = self._histories(derived, tf)
+        return result, hist, failures
+
+    def _hermite_force(self, kind, T, k, idx, nodes, states, slopes, tf):
+        """Force at T inside node interval k, on the cubic Hermite state interpolant."""
+        t_lo = nodes[idx, k]
+        t_hi = nodes[idx, k + 1]
+        h = t_hi - t_lo
+        s = (T - t_lo) / h
+        h00 = (1 + 2 * s) * (1 - s) ** 2
+        h10 = s * (1 - s) ** 2
+        h01 = s * s * (3 - 2 * s)
+        h11 = s * s * (s - 1)
+        y = [
+            h00 * states[i][idx, k]
+            + h10 * h * slopes[i][idx, k]
+            + h01 * states[i][idx, k + 1]
+            + h11 * h * slopes[i][idx, k + 1]
+            for i in range(3)
+        ]
+        cases = self.cases.take(idx)
+        pair = self.pair[idx]
+        values = self.stage_values(kind, T[None, :], cases, pair)
+        if values is not None:
+            values = {
+                key: (tuple(m[0] for m in val) if key == "masses" else val[0])
+                for key, val in values.items()
+            }
+        _, dyn, _ = self.derivatives(kind, T, y, tf[idx], values, cases)
+        return dyn.force
+
+    def _histories(self, derived, tf):
+        columns = {k: [] for k in ("T", "v", "theta", "Sp", "a", "mi", "ma", "F")}
+        last = len(derived) - 1
+        for j, (_, nodes, states, _, dyn, a) in enumerate(derived):
+            # drop the left-limit node at each inner boundary: it starts the next segment
+            cut = slice(None) if j == last else slice(None, -1)
+            nodes = np.where(_padding(nodes), np.nan, nodes)
+            columns["T"].append(nodes[:, cut])
+            columns["v"].append(states[0][:, cut])
+            columns["theta"].append(states[1][:, cut])
+            columns["Sp"].append(np.asarray(dyn.projected_area).T[:, cut])
+            columns["a"].append(np.broadcast_to(np.asarray(a).T, nodes.shape)[:, cut])
+            columns["mi"].append(
+                np.broadcast_to(np.asarray(dyn.included_mass).T, nodes.shape)[:, cut]
+            )
+            columns["ma"].append(
+                np.broadcast_to(np.asarray(dyn.apparent_mass).T, nodes.shape)[:, cut]
+            )
+            columns["F"].append(np.asarray(dyn.force).T[:, cut])
+        cols = {k: np.concatenate(v, axis=1) for k, v in columns.items()}
+        return {
+            "t": cols["T"] * tf[:, None],
+            "T": cols["T"],
+            "velocity": cols["v"],
+            "trajectory_angle": cols["theta"],
+            "projected_area": cols["Sp"],
+            "area_ratio": cols["a"],
+            "included_mass": cols["mi"],
+            "apparent_mass": cols["ma"],
+            "force": cols["F"],
+        }
+
+
+def _padding(nodes: np.ndarray) -> np.ndarray:
+    """Mask of the nodes that repeat the one before them (zero-length padding steps)."""
+    mask = np.zeros(nodes.shape, dtype=bool)
+    mask[:, 1:] = nodes[:, 1:] <= nodes[:, :-1]
+    return mask
+
+
+def _as_list(functions, n):
+    if isinstance(functions, InputFunctions):
+        return [functions], np.zeros(n, dtype=int)
+    functions = list(functions)
+    if len(functions) == 1:
+        return functions, np.zeros(n, dtype=int)
+    if len(functions) != n:
+        raise ConditionsError(
+            f"expected one function pair or one per case ({n}), found {len(functions)}",
+            field="functions",
+        )
+    return functions, np.arange(n)
+
+
+def solve_batch(
+    functions,
+    conditions: Sequence[Conditions],
+    options: ModelOptions | None = None,
+    *,
+    filling_time=None,
+    steps_per_interval: int = 4,
+    histories: bool = True,
+    errors: str = "raise",
+    chunk_size: int = 2048,
+    tol: float = 1e-10,
+    max_iterations: int = 40,
+    progress: bool = False,
+) -> BatchResult:
+    """Force-time histories of many cases at once (batch solver).
+
+    Same model as :func:`parashock.forward.reference.solve` (Eqs. 2-5, 13-14,
+    16-19, continuity), integrated by fixed-step RK4 with cases along one axis.
+
+    Parameters
+    ----------
+    functions : InputFunctions or sequence of InputFunctions
+        One pair for every case, or one pair per case (all on one grid of T).
+    conditions : sequence of Conditions
+        The cases.
+    options : ModelOptions, optional
+        Model options (shared by all cases).
+    filling_time : None, "measured" or array_like, optional
+        ``None``: t_f from continuity (default). ``"measured"``: each case's
+        measured t_f. An array imposes t_f per case [s]. Only ``None`` in
+        ``continuity`` mode.
+    steps_per_interval : int, optional
+        RK4 steps per interval of the function table (default 4: on the 0.01
+        grid F_max, peak time and t_f agree with the reference solver to ~1e-7
+        even for light loads whose peak comes early; 2 is ~16 times less exact and
+        twice as fast).
+    histories : bool, optional
+        Return the histories at the solver's nodes (``False`` for summaries only).
+    errors : {"raise", "report"}, optional
+        ``"raise"`` (default): a failed case raises :class:`SolverError` naming the
+        case and the reason. ``"report"``: failed cases get NaN summaries and are
+        listed in ``BatchResult.failures``.
+    chunk_size : int, optional
+        Cases integrated together (memory bound).
+    tol : float, optional
+        Relative tolerance of the filling-time iteration.
+    max_iterations : int, optional
+        Most filling-time iterations.
+    progress : bool, optional
+        Show a progress bar over the chunks.
+
+    Returns
+    -------
+    BatchResult
+    """
+    options = options or ModelOptions()
+    conditions = [conditions] if isinstance(conditions, Conditions) else list(conditions)
+    n = len(conditions)
+    if n == 0:
+        raise ConditionsError("expected at least one case, found none")
+    if errors not in ("raise", "report"):
+        raise ValueError(f"errors: expected 'raise' or 'report', found {errors!r}")
+    function_list, pair_of_case = _as_list(functions, n)
+    stack = _Stack(function_list)
+    if filling_time is not None and options.mode == "continuity":
+        raise ConditionsError(
+            "continuity mode determines t_f itself; expected filling_time=None",
+            field="filling_time",
+        )
+    if isinstance(filling_time, str):
+        if filling_time != "measured":
+            raise ConditionsError(
+                f"expected None, 'measured' or numbers, found {filling_time!r}",
+                field="filling_time",
+            )
+        imposed = np.array(
+            [np.nan if c.filling_time is None else c.filling_time for c in conditions]
+        )
+        missing = np.flatnonzero(~np.isfinite(imposed))
+        if missing.size:
+            raise ConditionsError(
+                f"case {missing[0]}: expected a measured filling time, found none",
+                field="filling_time",
+            )
+    elif filling_time is not None:
+        imposed = np.broadcast_to(np.asarray(filling_time, dtype=float), (n,)).copy()
+        if not np.all(imposed > 0):
+            raise ConditionsError("expected filling times > 0 s", field="filling_time")
+    else:
+        imposed = None
+
+    keys = (
+        "max_force",
+        "peak_time",
+        "filling_time",
+        "velocity_at_fill",
+        "opening_force_factor",
+        "initial_phase_end",
+    )
+    summary = {k: np.full(n, np.nan) for k in keys}
+    all_histories: dict[str, list] = {}
+    failures: dict[int, str] = {}
+    evaluations = np.zeros(n, dtype=int)
+    starts = range(0, n, chunk_size)
+    if progress:
+        from tqdm.auto import tqdm
+
+        starts = tqdm(starts, desc="forward", unit="chunk")
+    for start in starts:
+        stop = min(start + chunk_size, n)
+        cases = Cases.from_conditions(conditions[start:stop], options)
+        chunk = _Chunk(stack, pair_of_case[start:stop], cases, steps_per_interval)
+        # failed cases overflow quietly and are reported by name below
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            if imposed is None:
+                tf, chunk_failures, evals = chunk.solve_filling_time(tol, max_iterations)
+                evaluations[start:stop] = evals
+            else:
+                tf, chunk_failures = imposed[start:stop].copy(), {}
+            ok = np.isfinite(tf)
+            tf_run = np.where(ok, tf, 1.0)
+            values, hist, run_failures = chunk.run(tf_run, histories)
+        chunk_failures.update({k: v for k, v in run_failures.items() if ok[k]})
+        bad = np.zeros(stop - start, dtype=bool)
+        bad[list(chunk_failures)] = True
+        for key in keys:
+            column = np.asarray(values[key], dtype=float).copy()
+            column[bad] = np.nan
+            summary[key][start:stop] = column
+        for k, why in chunk_failures.items():
+            failures[start + k] = why
+        if hist is not None:
+            for key, value in hist.items():
+                value = np.array(value, dtype=float)
+                value[bad] = np.nan
+                all_histories.setdefault(key, []).append(value)
+    if failures and errors == "raise":
+        k = min(failures)
+        c = conditions[k]
+        raise SolverError(
+            f"{len(failures)} of {n} cases failed; case {k} (D0 = "
+            f"{c.nominal_diameter:.4g} m, m_l = {c.suspended_mass:.4g} kg, v_s = "
+            f"{c.snatch_velocity:.4g} m/s): {failures[k]}"
+        )
+    hist_out = None
+    if histories:
+        hist_out = {}
+        for key, parts in all_histories.items():
+            width = max(p.shape[1] for p in parts)
+            padded = [
+                np.pad(p, ((0, 0), (0, width - p.shape[1])), constant_values=np.nan)
+                for p in parts
+            ]
+            hist_out[key] = np.concatenate(padded, axis=0)
+    return BatchResult(
+        histories=hist_out,
+        failures=failures,
+        options=options,
+        info={
+            "solver": "batch RK4",
+            "steps_per_interval": steps_per_interval,
+            "filling_time_evaluations": evaluations,
+        },
+        **summary,
+    )

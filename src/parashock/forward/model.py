@@ -1,0 +1,333 @@
+"""The physics of the forward model, shared by the reference and the batch solver.
+
+Everything here works on numpy arrays of cases (and on scalars), so that the
+reference solver (one case, ``solve_ivp``) and the batch solver (many cases at once)
+evaluate the very same equations.
+
+Initial phase, 0 <= T < T_0 (Eqs. 13, 14)::
+
+    dv/dt     = g cos(theta) - (rho v^2/2) [(C_D S)_l + (C_D S)_p] / (m_l + m_p)
+    dtheta/dt = -g sin(theta) / v
+
+Inflation, T_0 <= T (Eqs. 2, 3)::
+
+    m_T dv/dt = (m_l + m_p) g cos(theta) - (rho v^2/2) [(C_D S)_l + C_Dp Sp]
+                - (v/t_f) (dm_i/dT + dm_a/dT)
+    dtheta/dt = -(m_l + m_p) g sin(theta) / (m_T v)
+
+Riser force (Eq. 5, with the load's own drag): F = m_l (g cos(theta) - dv/dt) - D_l.
+
+In ``continuity`` mode the projected diameter is a state (continuity, Eqs. 4, 6)::
+
+    dDp/dt = S_in(Dp) phi(T) v / (dV/dDp)         while Dp < Dp_max
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from parashock.conditions import Conditions
+from parashock.exceptions import ConditionsError
+from parashock.geometry import CanopyGeometry
+from parashock.masses import added_masses
+from parashock.options import ModelOptions
+from parashock.units import STANDARD_GRAVITY
+
+__all__ = [
+    "Cases",
+    "Dynamics",
+    "dynamics",
+    "mass_terms",
+    "continuity_rate",
+    "initial_phase_end",
+    "MAX_INITIAL_PHASE_END",
+]
+
+MAX_INITIAL_PHASE_END = 0.95
+
+
+@dataclass
+class Cases:
+    """Per-case constants of the forward model, as arrays of shape ``(n,)``.
+
+    Built from a list of :class:`~parashock.conditions.Conditions` and the model
+    options; every attribute is SI.
+    """
+
+    n: int
+    suspended_mass: np.ndarray
+    parachute_mass: np.ndarray
+    air_density: np.ndarray
+    snatch_velocity: np.ndarray
+    nominal_diameter: np.ndarray
+    drag_coefficient: np.ndarray
+    load_drag_area: np.ndarray
+    trajectory_angle: np.ndarray
+    free: np.ndarray
+    gravity: np.ndarray
+    geometry: CanopyGeometry
+    measured_filling_time: np.ndarray
+    options: ModelOptions
+
+    @classmethod
+    def from_conditions(cls, conditions, options: ModelOptions) -> Cases:
+        """Gather the constants of many cases (a list of Conditions)."""
+        if isinstance(conditions, Conditions):
+            conditions = [conditions]
+        conditions = list(conditions)
+        if not conditions:
+            raise ConditionsError("expected at least one case, found none")
+        for i, c in enumerate(conditions):
+            if not isinstance(c, Conditions):
+                raise ConditionsError(
+                    f"expected Conditions, found {type(c).__name__}", field=f"case {i}"
+                )
+
+        def arr(name):
+            return np.array([getattr(c, name) for c in conditions], dtype=float)
+
+        geometry = CanopyGeometry(
+            arr("nominal_diameter"), arr("line_length"), cap=options.cap
+        )
+        measured = np.array(
+            [np.nan if c.filling_time is None else c.filling_time for c in conditions]
+        )
+        return cls(
+            n=len(conditions),
+            suspended_mass=arr("suspended_mass"),
+            parachute_mass=arr("parachute_mass"),
+            air_density=arr("air_density"),
+            snatch_velocity=arr("snatch_velocity"),
+            nominal_diameter=arr("nominal_diameter"),
+            drag_coefficient=arr("drag_coefficient"),
+            load_drag_area=arr("load_drag_area"),
+            trajectory_angle=arr("trajectory_angle"),
+            free=np.array([c.trajectory == "free" for c in conditions]),
+            gravity=np.full(len(conditions), STANDARD_GRAVITY if options.gravity else 0.0),
+            geometry=geometry,
+            measured_filling_time=measured,
+            options=options,
+        )
+
+    def take(self, index) -> Cases:
+        """The subset of cases at ``index`` (an integer array or a boolean mask)."""
+        index = np.asarray(index)
+        if index.dtype == bool:
+            index = np.flatnonzero(index)
+        geometry = CanopyGeometry(
+            self.geometry.nominal_diameter[index],
+            self.geometry.line_length[index],
+            cap=self.geometry.cap,
+        )
+        values = {
+            name: getattr(self, name)[index]
+            for name in (
+                "suspended_mass",
+                "parachute_mass",
+                "air_density",
+                "snatch_velocity",
+                "nominal_diameter",
+                "drag_coefficient",
+                "load_drag_area",
+                "trajectory_angle",
+                "free",
+                "gravity",
+                "measured_filling_time",
+            )
+        }
+        return Cases(n=len(index), geometry=geometry, options=self.options, **values)
+
+    @cached_property
+    def all_free(self) -> bool:
+        """Whether every case has a free trajectory."""
+        return bool(np.all(self.free))
+
+    @cached_property
+    def all_fixed(self) -> bool:
+        """Whether every case has a fixed (guided) trajectory."""
+        return not bool(np.any(self.free))
+
+    @cached_property
+    def system_mass(self) -> np.ndarray:
+        """m_l + m_p. [kg]"""
+        return self.suspended_mass + self.parachute_mass
+
+    @cached_property
+    def max_projected_area(self) -> np.ndarray:
+        """Sp_max. [m^2]"""
+        return self.geometry.max_projected_area
+
+    @cached_property
+    def max_volume(self) -> np.ndarray:
+        """V_max. [m^3]"""
+        return self.geometry.max_volume
+
+    def reference_force(self) -> np.ndarray:
+        """0.5 rho v_s^2 C_Dp Sp_max, the steady drag at snatch velocity. [N]"""
+        return (
+            0.5
+            * self.air_density
+            * self.snatch_velocity**2
+            * self.drag_coefficient
+            * self.max_projected_area
+        )
+
+
+@dataclass
+class Dynamics:
+    """Right-hand side and derived quantities at one or many states."""
+
+    dv_dt: np.ndarray
+    dtheta_dt: np.ndarray
+    force: np.ndarray
+    included_mass: np.ndarray
+    apparent_mass: np.ndarray
+    projected_area: np.ndarray
+    added_mass_rate: np.ndarray
+
+
+def mass_terms(cases: Cases, T, area_ratio, area_rate, inflating, open_canopy=False):
+    """Included and apparent masses and their T-rate, zero in the initial phase.
+
+    With ``open_canopy`` (T > 1) the masses keep their full-inflation values and
+    their rate is zero.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(m_i, m_a, dm_i/dT + dm_a/dT)`` in [kg].
+    """
+    m_i, m_a, dm_i, dm_a = added_masses(
+        area_ratio,
+        area_rate,
+        cases.air_density,
+        cases.max_volume,
+        cases.options.apparent_mass,
+        T,
+    )
+    inflating = np.asarray(inflating, dtype=bool)
+    zero = np.zeros_like(m_i)
+    rate = zero if open_canopy else np.where(inflating, dm_i + dm_a, zero)
+    return np.where(inflating, m_i, zero), np.where(inflating, m_a, zero), rate
+
+
+def dynamics(
+    cases: Cases,
+    T,
+    v,
+    theta,
+    area_ratio,
+    area_rate,
+    filling_time,
+    inflating,
+    masses=None,
+    open_canopy=False,
+) -> Dynamics:
+    """Accelerations and riser force of the single-body model (Eqs. 2, 3, 5, 13, 14).
+
+    Parameters
+    ----------
+    cases : Cases
+        Per-case constants (arrays broadcast against the states).
+    T : array_like
+        Dimensionless time. [-]
+    v : array_like
+        System velocity. [m/s]
+    theta : array_like
+        Trajectory angle from the vertical. [rad]
+    area_ratio, area_rate : array_like
+        a and da/dT. [-]
+    filling_time : array_like
+        t_f. [s]
+    inflating : bool or array_like of bool
+        ``False`` in the initial phase (Eqs. 13-14: no included or apparent mass),
+        ``True`` from T_0 on (Eqs. 2-3).
+    masses : tuple, optional
+        ``(m_i, m_a, dm/dT)`` from :func:`mass_terms`, when already known.
+    open_canopy : bool, optional
+        T > 1: the canopy is open, the masses stay constant.
+
+    Returns
+    -------
+    Dynamics
+        dv/dt [m/s^2], dtheta/dt [rad/s], force F [N], m_i, m_a [kg], Sp [m^2], and
+        dm_i/dt + dm_a/dt [kg/s].
+    """
+    options = cases.options
+    m_sys = cases.system_mass
+    q = 0.5 * cases.air_density * v * v
+    sp = area_ratio * cases.max_projected_area
+    drag_load = q * cases.load_drag_area
+    drag_canopy = q * cases.drag_coefficient * sp
+    if options.initial_drag_area is not None:
+        drag_initial = q * options.initial_drag_area
+    else:
+        drag_initial = drag_canopy
+    g_cos = cases.gravity * np.cos(theta)
+    if masses is None:
+        masses = mass_terms(cases, T, area_ratio, area_rate, inflating, open_canopy)
+    m_i, m_a, dm_dT = masses
+    mass_rate = dm_dT / filling_time
+    m_total = m_sys + m_i + m_a
+    if isinstance(inflating, bool | np.bool_):
+        drag = drag_load + (drag_canopy if inflating else drag_initial)
+    else:
+        drag = drag_load + np.where(inflating, drag_canopy, drag_initial)
+    dv_dt = (m_sys * g_cos - drag - v * mass_rate) / m_total
+    if cases.all_fixed:
+        dtheta_dt = np.zeros_like(dv_dt)
+    else:
+        dtheta_dt = -m_sys * cases.gravity * np.sin(theta) / (m_total * v)
+        if not cases.all_free:
+            dtheta_dt = np.where(cases.free, dtheta_dt, 0.0)
+    force = cases.suspended_mass * (g_cos - dv_dt) - drag_load
+    return Dynamics(dv_dt, dtheta_dt, force, m_i, m_a, sp, mass_rate)
+
+
+def continuity_rate(cases: Cases, diameter, inflow_ratio, v, hold: bool = False):
+    """dDp/dt from continuity, S_in(Dp) phi v / (dV/dDp) (Eqs. 4, 6, 11).
+
+    Parameters
+    ----------
+    cases : Cases
+        Per-case constants.
+    diameter : array_like
+        Projected diameter Dp; the canopy model is evaluated at min(Dp, Dp_max). [m]
+    inflow_ratio : array_like
+        phi(T). [-]
+    v : array_like
+        System velocity. [m/s]
+    hold : bool, optional
+        ``False`` (the model): the rate is zero once Dp >= Dp_max, the canopy
+        stays open. ``True``: keep the rate at Dp_max beyond it, a continuous
+        continuation used to locate the time Dp first reaches Dp_max.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(Dp used [m], dDp/dt [m/s])``.
+    """
+    dp_max = cases.geometry.max_projected_diameter
+    dp = np.minimum(diameter, dp_max)
+    _, inlet_area, _, dvolume = cases.geometry.evaluate(dp, check=False)
+    rate = inlet_area * inflow_ratio * v / dvolume
+    if not hold:
+        rate = np.where(diameter >= dp_max, 0.0, rate)
+    return dp, rate
+
+
+def initial_phase_end(cases: Cases, filling_time) -> np.ndarray:
+    """T_0, the end of the initial phase: fixed, or D0 / (2 v_s t_f) (``transit``).
+
+    The ``transit`` value is capped at :data:`MAX_INITIAL_PHASE_END` so that the
+    inflation phase never vanishes while t_f is being iterated; solvers refuse a
+    converged case whose T_0 reaches the cap.
+    """
+    options = cases.options
+    if options.initial_phase == "fixed":
+        return np.full(cases.n, options.initial_phase_end)
+    t0 = cases.nominal_diameter / (2 * cases.snatch_velocity * np.asarray(filling_time))
+    return np.minimum(t0, MAX_INITIAL_PHASE_END)

@@ -1,0 +1,134 @@
+"""Results of the forward solvers: histories and the summary of one or many cases."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from parashock.conditions import Conditions
+from parashock.options import ModelOptions
+
+__all__ = ["ForwardResult", "BatchResult", "HISTORY_COLUMNS"]
+
+#: Columns of a force-time history, with the kind of quantity of each.
+HISTORY_COLUMNS = {
+    "t": "time",
+    "T": "dimensionless",
+    "velocity": "velocity",
+    "trajectory_angle": "angle",
+    "projected_area": "area",
+    "area_ratio": "dimensionless",
+    "included_mass": "mass",
+    "apparent_mass": "mass",
+    "force": "force",
+}
+
+
+@dataclass
+class ForwardResult:
+    """The force-time history of one case and its summary.
+
+    Attributes
+    ----------
+    history : pandas.DataFrame
+        Columns of :data:`HISTORY_COLUMNS` in SI: ``t`` [s], ``T`` [-],
+        ``velocity`` [m/s], ``trajectory_angle`` [rad], ``projected_area`` [m^2],
+        ``area_ratio`` [-], ``included_mass`` and ``apparent_mass`` [kg],
+        ``force`` [N].
+    max_force : float
+        F_max. [N]
+    peak_time : float
+        Time of F_max. [s]
+    filling_time : float
+        t_f. [s]
+    velocity_at_fill : float
+        v(T = 1). [m/s]
+    opening_force_factor : float
+        C_k = F_max / (0.5 rho v_s^2 C_Dp Sp_max). [-]
+    initial_phase_end : float
+        T_0. [-]
+    conditions : Conditions
+    options : ModelOptions
+    info : dict
+        Solver details (method, tolerances, evaluations, t_f iterations).
+    """
+
+    history: pd.DataFrame
+    max_force: float
+    peak_time: float
+    filling_time: float
+    velocity_at_fill: float
+    opening_force_factor: float
+    initial_phase_end: float
+    conditions: Conditions
+    options: ModelOptions
+    info: dict = field(default_factory=dict)
+
+    def summary(self) -> dict[str, float]:
+        """The summary quantities in SI."""
+        return {
+            "max_force": self.max_force,
+            "peak_time": self.peak_time,
+            "filling_time": self.filling_time,
+            "velocity_at_fill": self.velocity_at_fill,
+            "opening_force_factor": self.opening_force_factor,
+        }
+
+    def force_at(self, t) -> np.ndarray:
+        """Force at times ``t`` (linear between history points; NaN outside). [N]"""
+        h = self.history
+        return np.interp(t, h["t"], h["force"], left=np.nan, right=np.nan)
+
+
+@dataclass
+class BatchResult:
+    """Summaries (and optionally histories) of many cases solved together.
+
+    Attributes
+    ----------
+    max_force, peak_time, filling_time, velocity_at_fill, opening_force_factor,
+    initial_phase_end : numpy.ndarray
+        Shape ``(n,)``, as in :class:`ForwardResult`; NaN for failed cases.
+    histories : dict of str to numpy.ndarray or None
+        Columns of :data:`HISTORY_COLUMNS`, each of shape ``(n, K)``.
+    failures : dict of int to str
+        Case index -> why its integration failed.
+    options : ModelOptions
+    info : dict
+    """
+
+    max_force: np.ndarray
+    peak_time: np.ndarray
+    filling_time: np.ndarray
+    velocity_at_fill: np.ndarray
+    opening_force_factor: np.ndarray
+    initial_phase_end: np.ndarray
+    histories: dict[str, np.ndarray] | None
+    failures: dict[int, str]
+    options: ModelOptions
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return self.max_force.size
+
+    def history(self, i: int) -> pd.DataFrame:
+        """The history of case ``i`` as a DataFrame (SI)."""
+        if self.histories is None:
+            raise ValueError("the batch was solved with histories=False")
+        frame = pd.DataFrame({k: v[i] for k, v in self.histories.items()})
+        # rows of NaN times pad cases with fewer nodes
+        return frame[np.isfinite(frame["T"])].reset_index(drop=True)
+
+    def summary(self) -> pd.DataFrame:
+        """One row per case with the summary quantities (SI)."""
+        return pd.DataFrame(
+            {
+                "max_force": self.max_force,
+                "peak_time": self.peak_time,
+                "filling_time": self.filling_time,
+                "velocity_at_fill": self.velocity_at_fill,
+                "opening_force_factor": self.opening_force_factor,
+            }
+        )

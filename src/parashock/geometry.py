@@ -1,0 +1,301 @@
+"""Canopy geometry during inflation: a cap on a truncated cone (Eqs. 8-10, 20, 21).
+
+The inflating canopy is a cap of diameter Dp on a truncated cone whose sides lie
+along the suspension lines. The cloth from apex to skirt has length D0/2: the cap's
+meridian arc ``k_a Dp`` plus the cone's slant. With ``s = Ls + D0/2 - k_a Dp``:
+
+    d = Ls Dp / s                                                    (Eq. 21)
+    V = (pi/12) [k_v Dp^3 + Dp^2 sqrt(s^2 - Dp^2/4) - d^2 sqrt(Ls^2 - d^2/4)]
+                                                                     (Eqs. 8, 20)
+
+The ellipsoidal cap (``k_v = 0.661``, ``k_a = 0.665``; Sp_max = 0.420 S0) is the
+default; the hemispherical cap (``k_v = 1``, ``k_a = pi/4``) puts all the cloth in the
+cap at Sp = 4/pi^2 S0 = 0.405 S0, which is therefore its full-inflation area. The
+model is defined while the cap's arc fits in the cloth (s >= Ls), s >= Dp/2 and
+Ls >= d/2; outside that an input is a :class:`GeometryDomainError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from parashock.exceptions import GeometryDomainError
+
+__all__ = [
+    "Cap",
+    "ELLIPSOIDAL",
+    "HEMISPHERICAL",
+    "CAPS",
+    "get_cap",
+    "CanopyGeometry",
+    "inlet_diameter",
+    "canopy_volume",
+    "canopy_volume_derivative",
+]
+
+
+@dataclass(frozen=True)
+class Cap:
+    """The shape of the canopy's crown in the geometric model.
+
+    Parameters
+    ----------
+    name : str
+        Name of the cap.
+    volume_coefficient : float
+        k_v: cap volume = k_v pi Dp^3 / 12. [-]
+    arc_coefficient : float
+        k_a: meridian arc of the cap from its rim to the apex = k_a Dp. [-]
+    full_area_ratio : float
+        Sp_max / S0, the projected area at T = 1 over the nominal area. [-]
+    """
+
+    name: str
+    volume_coefficient: float
+    arc_coefficient: float
+    full_area_ratio: float
+
+
+ELLIPSOIDAL = Cap("ellipsoidal", 0.661, 0.665, 0.420)
+HEMISPHERICAL = Cap("hemispherical", 1.0, math.pi / 4, 4 / math.pi**2)
+CAPS = {cap.name: cap for cap in (ELLIPSOIDAL, HEMISPHERICAL)}
+
+
+def get_cap(cap: str | Cap) -> Cap:
+    """Return the :class:`Cap` named ``cap`` (or ``cap`` itself)."""
+    if isinstance(cap, Cap):
+        return cap
+    try:
+        return CAPS[cap]
+    except KeyError:
+        raise ValueError(
+            f"unknown cap '{cap}', expected one of {', '.join(CAPS)}"
+        ) from None
+
+
+def _shape(dp, d0, ls, cap: Cap, check: bool):
+    """Slant s, inlet diameter d and the two cone heights of Eq. 20."""
+    dp = np.asarray(dp, dtype=float)
+    s = ls + d0 / 2 - cap.arc_coefficient * dp
+    if check:
+        _check_domain(dp, d0, ls, s, cap)
+    d = ls * dp / s
+    h_outer = np.sqrt(np.maximum(s**2 - dp**2 / 4, 0.0))
+    h_inner = np.sqrt(np.maximum(ls**2 - d**2 / 4, 0.0))
+    return dp, s, d, h_outer, h_inner
+
+
+def _check_domain(dp, d0, ls, s, cap: Cap) -> None:
+    dp, d0, ls, s = np.broadcast_arrays(dp, d0, ls, s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        conditions = [
+            ("a projected diameter >= 0", ~np.isfinite(dp) | (dp < 0)),
+            ("the cap's arc within the cloth (k_a Dp <= D0/2)", s < ls * (1 - 1e-12)),
+            ("s >= Dp/2", s < dp / 2),
+            ("Ls >= d/2", ls < (ls * dp / s) / 2),
+        ]
+    for what, bad in conditions:
+        if np.any(bad):
+            k = np.flatnonzero(bad)[0]
+            raise GeometryDomainError(
+                f"canopy model ({cap.name} cap, D0 = {d0.flat[k]:.6g} m, Ls = "
+                f"{ls.flat[k]:.6g} m) expects {what}, found Dp = {dp.flat[k]:.6g} m "
+                f"(Sp/S0 = {(dp.flat[k] / d0.flat[k]) ** 2:.4g})"
+            )
+
+
+def inlet_diameter(
+    projected_diameter, nominal_diameter, line_length=None, cap="ellipsoidal"
+):
+    """Inlet (skirt) diameter of the inflating canopy, Eq. 21.
+
+    Parameters
+    ----------
+    projected_diameter : float or array_like
+        Projected diameter Dp. [m]
+    nominal_diameter : float
+        Nominal diameter D0. [m]
+    line_length : float, optional
+        Suspension line length Ls (default D0). [m]
+    cap : str or Cap, optional
+        ``"ellipsoidal"`` (default, Eq. 21) or ``"hemispherical"`` (Eq. 8).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Inlet diameter d = Ls Dp / (Ls + D0/2 - k_a Dp). [m]
+    """
+    ls = nominal_diameter if line_length is None else line_length
+    _, _, d, _, _ = _shape(projected_diameter, nominal_diameter, ls, get_cap(cap), True)
+    return d
+
+
+def canopy_volume(
+    projected_diameter, nominal_diameter, line_length=None, cap="ellipsoidal"
+):
+    """Canopy volume of the cap-on-truncated-cone model, Eqs. 8 and 20.
+
+    Parameters
+    ----------
+    projected_diameter : float or array_like
+        Projected diameter Dp. [m]
+    nominal_diameter : float
+        Nominal diameter D0. [m]
+    line_length : float, optional
+        Suspension line length Ls (default D0). [m]
+    cap : str or Cap, optional
+        ``"ellipsoidal"`` (Eq. 20, default) or ``"hemispherical"`` (Eq. 8).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Volume V. [m^3]
+    """
+    ls = nominal_diameter if line_length is None else line_length
+    c = get_cap(cap)
+    dp, _, d, h_outer, h_inner = _shape(projected_diameter, nominal_diameter, ls, c, True)
+    return np.pi / 12 * (c.volume_coefficient * dp**3 + dp**2 * h_outer - d**2 * h_inner)
+
+
+def canopy_volume_derivative(
+    projected_diameter, nominal_diameter, line_length=None, cap="ellipsoidal"
+):
+    """Derivative dV/dDp of the canopy volume (Eq. 20 differentiated analytically).
+
+    Parameters
+    ----------
+    projected_diameter : float or array_like
+        Projected diameter Dp. [m]
+    nominal_diameter : float
+        Nominal diameter D0. [m]
+    line_length : float, optional
+        Suspension line length Ls (default D0). [m]
+    cap : str or Cap, optional
+        Cap of the model.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        dV/dDp. [m^2]
+    """
+    ls = nominal_diameter if line_length is None else line_length
+    return CanopyGeometry(nominal_diameter, ls, cap).volume_derivative(projected_diameter)
+
+
+@dataclass(frozen=True)
+class CanopyGeometry:
+    """The geometric canopy model of one parachute.
+
+    Parameters
+    ----------
+    nominal_diameter : float
+        D0. [m]
+    line_length : float, optional
+        Ls (default D0). [m]
+    cap : str or Cap, optional
+        ``"ellipsoidal"`` (default) or ``"hemispherical"``.
+    """
+
+    nominal_diameter: float
+    line_length: float | None = None
+    cap: str | Cap = "ellipsoidal"
+
+    def __post_init__(self):
+        object.__setattr__(self, "cap", get_cap(self.cap))
+        if self.line_length is None:
+            object.__setattr__(self, "line_length", self.nominal_diameter)
+
+    @cached_property
+    def nominal_area(self) -> float:
+        """S0 = pi D0^2 / 4. [m^2]"""
+        return np.pi * np.asarray(self.nominal_diameter) ** 2 / 4
+
+    @cached_property
+    def max_projected_area(self) -> float:
+        """Sp_max, the projected area at T = 1 (0.420 S0 for the ellipsoidal cap). [m^2]"""
+        return self.cap.full_area_ratio * self.nominal_area
+
+    @cached_property
+    def max_projected_diameter(self) -> float:
+        """Dp_max = sqrt(4 Sp_max / pi). [m]"""
+        return np.sqrt(4 * self.max_projected_area / np.pi)
+
+    @cached_property
+    def max_volume(self) -> float:
+        """V_max = pi Dp_max^3 / 12, the normalising volume of Eq. 9. [m^3]"""
+        return np.pi * self.max_projected_diameter**3 / 12
+
+    def projected_diameter(self, area_ratio):
+        """Dp = Dp_max sqrt(a) for the area ratio a = Sp / Sp_max. [m]"""
+        return self.max_projected_diameter * np.sqrt(np.asarray(area_ratio, dtype=float))
+
+    def check(self, projected_diameter) -> None:
+        """Raise :class:`GeometryDomainError` if any Dp is outside the model's domain."""
+        self._shape(projected_diameter, True)
+
+    def _shape(self, dp, check):
+        return _shape(dp, self.nominal_diameter, self.line_length, self.cap, check)
+
+    def inlet_diameter(self, projected_diameter, check: bool = True):
+        """Inlet diameter d, Eq. 21. [m]"""
+        return self._shape(projected_diameter, check)[2]
+
+    def inlet_area(self, projected_diameter, check: bool = True):
+        """Inlet area S_in = pi d^2 / 4, Eq. 10. [m^2]"""
+        return np.pi * self.inlet_diameter(projected_diameter, check) ** 2 / 4
+
+    def volume(self, projected_diameter, check: bool = True):
+        """Canopy volume V, Eqs. 8 and 20. [m^3]"""
+        dp, _, d, h_outer, h_inner = self._shape(projected_diameter, check)
+        k_v = self.cap.volume_coefficient
+        return np.pi / 12 * (k_v * dp**3 + dp**2 * h_outer - d**2 * h_inner)
+
+    def volume_ratio(self, projected_diameter, check: bool = True):
+        """V / V_max, Eq. 9. [-]"""
+        return self.volume(projected_diameter, check) / self.max_volume
+
+    def volume_derivative(self, projected_diameter, check: bool = True):
+        """dV/dDp of Eq. 20, analytically. [m^2]"""
+        return self.evaluate(projected_diameter, check)[3]
+
+    def evaluate(self, projected_diameter, check: bool = True):
+        """Inlet diameter, inlet area, volume and dV/dDp in one pass.
+
+        Parameters
+        ----------
+        projected_diameter : float or array_like
+            Dp. [m]
+        check : bool, optional
+            Check the model's domain first.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(d [m], S_in [m^2], V [m^3], dV/dDp [m^2])``.
+        """
+        dp, s, d, h_outer, h_inner = self._shape(projected_diameter, check)
+        ls = self.line_length
+        k_a = self.cap.arc_coefficient
+        k_v = self.cap.volume_coefficient
+        # dd/dDp = Ls (Ls + D0/2) / s^2 ; ds/dDp = -k_a
+        dd = ls * (ls + self.nominal_diameter / 2) / s**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dh_outer = np.where(h_outer > 0, (-k_a * s - dp / 4) / h_outer, -np.inf)
+            dh_inner = np.where(h_inner > 0, (-d / 4) * dd / h_inner, -np.inf)
+        volume = np.pi / 12 * (k_v * dp**3 + dp**2 * h_outer - d**2 * h_inner)
+        dvolume = (
+            np.pi
+            / 12
+            * (
+                3 * k_v * dp**2
+                + 2 * dp * h_outer
+                + dp**2 * dh_outer
+                - 2 * d * dd * h_inner
+                - d**2 * dh_inner
+            )
+        )
+        return d, np.pi * d**2 / 4, volume, dvolume

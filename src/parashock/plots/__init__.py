@@ -1,0 +1,1 @@
+"""Figures in the manner of the paper. matplotlib is imported only here."""

@@ -1,0 +1,35 @@
+"""Shared plotting helpers: a headless backend and unit scaling of axes."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")  # figures are written to files; no display is needed
+
+import matplotlib.pyplot as plt  # noqa: E402
+
+from parashock.units import IMPERIAL, SI, from_si  # noqa: E402
+
+__all__ = ["plt", "unit_of", "scaled", "save"]
+
+
+def unit_of(kind: str, units: str) -> str:
+    """The unit written for a kind of quantity in ``units`` (imperial or si)."""
+    return (IMPERIAL if units == "imperial" else SI)[kind]
+
+
+def scaled(values, kind: str, units: str):
+    """SI values converted to the unit of ``kind`` in ``units``."""
+    return from_si(values, unit_of(kind, units), kind)
+
+
+def save(fig, path) -> None:
+    """Write a figure whole (temporary file, then rename) and close it."""
+    from pathlib import Path
+
+    from parashock.io.atomic import atomic_write
+
+    path = Path(path)
+    suffix = path.suffix.lstrip(".") or "png"
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format=suffix, dpi=120))
+    plt.close(fig)

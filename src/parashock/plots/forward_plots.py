@@ -1,0 +1,94 @@
+"""Figures of forward solutions: force, velocity and area against time."""
+
+from __future__ import annotations
+
+from parashock.plots._common import plt, save, scaled, unit_of
+
+__all__ = ["plot_history", "plot_force_comparison"]
+
+
+def plot_history(result, path=None, units: str = "imperial", title: str | None = None):
+    """Force, velocity and projected area against time (one forward solution).
+
+    Parameters
+    ----------
+    result : ForwardResult
+        A forward solution.
+    path : str or pathlib.Path, optional
+        Write the figure there.
+    units : {"imperial", "si"}, optional
+        Units of the axes.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    h = result.history
+    fig, axes = plt.subplots(3, 1, figsize=(7.0, 8.0), sharex=True)
+    t = h["t"].to_numpy()
+    axes[0].plot(t, scaled(h["force"].to_numpy(), "force", units), "k-")
+    axes[0].axvline(result.filling_time, color="0.5", ls=":", lw=1)
+    axes[0].set_ylabel(f"force [{unit_of('force', units)}]")
+    axes[1].plot(t, scaled(h["velocity"].to_numpy(), "velocity", units), "k-")
+    axes[1].set_ylabel(f"velocity [{unit_of('velocity', units)}]")
+    axes[2].plot(t, scaled(h["projected_area"].to_numpy(), "area", units), "k-")
+    axes[2].set_ylabel(f"projected area [{unit_of('area', units)}]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    f_max = scaled(result.max_force, "force", units)
+    unit = unit_of("force", units)
+    axes[0].set_title(
+        title
+        or f"F_max = {f_max:.4g} {unit} at t = {result.peak_time:.3g} s, "
+        f"t_f = {result.filling_time:.3g} s"
+    )
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+def plot_force_comparison(record, results: dict, path=None, units: str = "imperial"):
+    """Measured and calculated force histories of one test (cf. Figs. 7, 8, 10, 11).
+
+    Parameters
+    ----------
+    record : TestRecord
+        The measured test.
+    results : dict of str to ForwardResult
+        Label -> calculated history.
+    path : str or pathlib.Path, optional
+        Write the figure there.
+    units : {"imperial", "si"}, optional
+        Units of the axes.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    t, f = record.force_trace()
+    ax.plot(t, scaled(f, "force", units), ".", ms=2, color="0.6", label="measured")
+    styles = ["k-", "k--", "k-.", "k:"]
+    for (label, result), style in zip(results.items(), styles * 4, strict=False):
+        h = result.history
+        ax.plot(h["t"], scaled(h["force"].to_numpy(), "force", units), style, label=label)
+    c = record.conditions
+    d0 = scaled(c.nominal_diameter, "length", units)
+    w = scaled(c.suspended_weight, "force", units)
+    vs = scaled(c.snatch_velocity, "velocity", units)
+    ax.set_title(
+        f"{record.test_id}: D0 = {d0:.3g} {unit_of('length', units)}, W = {w:.4g} "
+        f"{unit_of('force', units)}, v_s = {vs:.4g} {unit_of('velocity', units)}"
+    )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"force [{unit_of('force', units)}]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig

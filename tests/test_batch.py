@@ -1,0 +1,119 @@
+"""The batch solver against the reference solver, and its handling of failures."""
+
+import math
+
+import numpy as np
+import pytest
+
+from parashock.conditions import Conditions
+from parashock.exceptions import ConditionsError, FunctionTableError, SolverError
+from parashock.forward.batch import solve_batch
+from parashock.forward.reference import solve
+from parashock.functions import InputFunctions
+from parashock.options import ModelOptions
+
+FT, LBF, G = 0.3048, 4.4482216152605, 9.80665
+
+
+def case(d0_ft, w_lbf, vs_fps, rho=1.1, **kw):
+    return Conditions(
+        nominal_diameter=d0_ft * FT,
+        suspended_mass=w_lbf * LBF / G,
+        snatch_velocity=vs_fps * FT,
+        air_density=rho,
+        **kw,
+    )
+
+
+# Table 1 conditions of the paper, plus options that change the equations
+CASES = [
+    case(3, 0.5, 50, 1.225, trajectory="fixed"),
+    case(3, 0.5, 85, 1.225, trajectory="fixed"),
+    case(28, 200, 306, 1.0),
+    case(64, 2200, 205, 1.1, parachute_mass=30.0),
+    case(100, 5410, 156, 1.05, load_drag_area=2.0),
+    case(28, 439, 225, 1.02, trajectory_angle=math.radians(60)),
+]
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        ModelOptions(),
+        ModelOptions(mode="continuity"),
+        ModelOptions(initial_phase="transit", apparent_mass="linear"),
+        ModelOptions(mode="continuity", apparent_mass="full", initial_drag_area=0.5),
+    ],
+    ids=["prescribed", "continuity", "transit-linear", "continuity-full-cds"],
+)
+def test_batch_agrees_with_reference(truth_pair, options):
+    batch = solve_batch(truth_pair, CASES, options)
+    for i, c in enumerate(CASES):
+        ref = solve(truth_pair, c, options)
+        # the requirement is 1e-6; fixed-step RK4 with knot-aligned steps lands ~1e-9
+        assert batch.max_force[i] == pytest.approx(ref.max_force, rel=1e-6)
+        assert batch.peak_time[i] == pytest.approx(ref.peak_time, rel=1e-6)
+        assert batch.filling_time[i] == pytest.approx(ref.filling_time, rel=1e-6)
+        assert batch.velocity_at_fill[i] == pytest.approx(ref.velocity_at_fill, rel=1e-6)
+
+
+def test_histories_match_the_reference(truth_pair, usaf44):
+    batch = solve_batch(truth_pair, [usaf44])
+    h = batch.history(0)
+    ref = solve(truth_pair, usaf44, t_eval=h["t"].to_numpy())
+    np.testing.assert_allclose(h["velocity"], ref.history["velocity"], rtol=1e-7)
+    # the force jumps at T_0 and T = 1; compare away from those two points
+    smooth = (np.abs(h["T"] - 0.15) > 1e-9) & (np.abs(h["T"] - 1.0) > 1e-9)
+    np.testing.assert_allclose(
+        h["force"][smooth],
+        ref.history["force"][smooth],
+        rtol=1e-6,
+        atol=1e-6 * ref.max_force,
+    )
+    assert np.all(np.diff(h["T"]) > 0)
+
+
+def test_per_case_functions_and_imposed_filling_time(truth_pair, usaf44):
+    other = InputFunctions(
+        truth_pair.T, truth_pair.area_ratio, 0.8 * truth_pair.inflow_ratio
+    )
+    cases = [usaf44, usaf44]
+    both = solve_batch([truth_pair, other], cases, histories=False)
+    assert both.filling_time[1] > both.filling_time[0]  # weaker inflow fills slower
+    assert both.filling_time[1] == pytest.approx(
+        solve(other, usaf44).filling_time, rel=1e-6
+    )
+    imposed = solve_batch(truth_pair, cases, filling_time=[0.9, 1.1], histories=False)
+    np.testing.assert_array_equal(imposed.filling_time, [0.9, 1.1])
+    measured = solve_batch(truth_pair, cases, filling_time="measured", histories=False)
+    np.testing.assert_array_equal(measured.filling_time, [0.93, 0.93])
+
+
+def test_failures_are_named_or_reported(truth_pair):
+    good = case(28, 439, 225, 1.02)
+    # deployed straight up at 10 m/s: the load stops before the canopy fills
+    bad = Conditions(
+        nominal_diameter=3.0,
+        suspended_mass=20.0,
+        snatch_velocity=10.0,
+        air_density=1.2,
+        trajectory_angle=math.pi,
+        trajectory="fixed",
+    )
+    with pytest.raises(SolverError, match=r"case 1 \(D0 = 3 m"):
+        solve_batch(truth_pair, [good, bad])
+    result = solve_batch(truth_pair, [good, bad], errors="report", histories=False)
+    assert set(result.failures) == {1}
+    assert np.isfinite(result.max_force[0]) and np.isnan(result.max_force[1])
+
+
+def test_bad_inputs(truth_pair, usaf44):
+    with pytest.raises(ConditionsError, match="one per case"):
+        solve_batch([truth_pair] * 3, [usaf44, usaf44])
+    coarse = truth_pair.on_grid(np.linspace(0, 1, 11))
+    with pytest.raises(FunctionTableError, match="one grid"):
+        solve_batch([truth_pair, coarse], [usaf44, usaf44])
+    with pytest.raises(ConditionsError, match="continuity mode"):
+        solve_batch(
+            truth_pair, [usaf44], ModelOptions(mode="continuity"), filling_time=[1.0]
+        )

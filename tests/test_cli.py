@@ -1,0 +1,187 @@
+"""The command line: extract and predict (convert is covered with the record I/O)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import parashock as ps
+from parashock.cli import main
+from parashock.forward.reference import solve
+from parashock.functions import write_functions
+from parashock.generator import record_from_result
+from parashock.options import ModelOptions
+
+PREDICT = [
+    "predict",
+    "--nominal-diameter",
+    "28 ft",
+    "--suspended-weight",
+    "439 lbf",
+    "--snatch-velocity",
+    "225 ft/s",
+    "--altitude",
+    "6075 ft",
+]
+
+
+@pytest.fixture(scope="module")
+def table(truth_pair, tmp_path_factory):
+    path = tmp_path_factory.mktemp("f") / "pair.csv"
+    write_functions(truth_pair, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def records(truth_pair, tmp_path_factory):
+    from conftest import USAF44
+
+    folder = tmp_path_factory.mktemp("records")
+    for i, scale in enumerate((1.0, 1.5)):
+        c = USAF44.replace(suspended_mass=USAF44.suspended_mass * scale)
+        run = solve(
+            truth_pair,
+            c,
+            ModelOptions(mode="continuity"),
+            t_eval=lambda tf: np.arange(0, 1.5 * tf, 1 / 1000),
+        )
+        ps.write_record(
+            record_from_result(run, f"SYN-{i}", film_every=20), folder / f"{i}.csv"
+        )
+    return folder
+
+
+def test_predict_json(table, capsys):
+    assert main([*PREDICT, "--functions", str(table), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) >= {"max_force", "peak_time", "filling_time", "opening_force_factor"}
+    assert out["max_force"]["unit"] == "lbf" and out["opening_force_factor"]["unit"] == ""
+    # the same case through the API, converted independently (1 lbf = 4.4482216152605 N)
+    from conftest import USAF44
+
+    from parashock.atmosphere import air_density
+
+    case = USAF44.replace(filling_time=None, air_density=air_density(6075 * 0.3048))
+    reference = solve(ps.functions.read_functions(table), case)
+    lbf = 4.4482216152605
+    assert out["max_force"]["value"] == pytest.approx(reference.max_force / lbf, rel=1e-9)
+
+
+def test_predict_si_units_and_outputs(table, tmp_path, capsys):
+    out, fig = tmp_path / "h.csv", tmp_path / "h.png"
+    status = main(
+        [
+            *PREDICT,
+            "--functions",
+            str(table),
+            "--json",
+            "--units",
+            "si",
+            "--out",
+            str(out),
+            "--plot",
+            str(fig),
+            "--mode",
+            "continuity",
+        ]
+    )
+    assert status == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["max_force"]["unit"] == "N" and summary["mode"] == "continuity"
+    text = out.read_text()
+    assert text.startswith("# parashock history v1\n")
+    assert "force [N]" in text and fig.stat().st_size > 10_000
+
+
+def test_predict_imposed_filling_time(table, capsys):
+    assert (
+        main([*PREDICT, "--functions", str(table), "--json", "--filling-time", "0.93 s"])
+        == 0
+    )
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["filling_time"]["value"] == pytest.approx(0.93)
+    assert summary["filling_time_source"] == "imposed"
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (["--nominal-diameter", "28"], "--nominal-diameter"),
+        (["--snatch-velocity", "225 ft"], "--snatch-velocity"),
+        (["--suspended-weight", "-3 lbf"], "--suspended-weight"),
+        (["--functions", "/nonexistent/table.csv"], "table.csv"),
+    ],
+)
+def test_predict_bad_arguments_exit_2(table, args, word, capsys):
+    argv = [*PREDICT, "--functions", str(table), *args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0]
+
+
+def test_predict_without_table_or_required_value(capsys):
+    assert main(PREDICT[:-2]) == 2  # no altitude or air density
+    assert "altitude" in capsys.readouterr().err
+
+
+def test_extract_writes_a_table_and_a_figure_per_record(records, tmp_path):
+    out = tmp_path / "ex"
+    assert main(["extract", str(records), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "SYN-0.csv",
+        "SYN-0.png",
+        "SYN-1.csv",
+        "SYN-1.png",
+    ]
+    text = (out / "SYN-0.csv").read_text()
+    assert text.startswith("# parashock extraction v1\n# test_id: SYN-0\n")
+    header = next(line for line in text.splitlines() if not line.startswith("#"))
+    assert header.split(",") == [
+        "T",
+        "force [lbf]",
+        "velocity_ratio",
+        "projected_area_ratio",
+        "area_ratio",
+        "inlet_diameter_ratio",
+        "inlet_area_ratio",
+        "volume_ratio",
+        "volume_rate",
+        "inflow_ratio",
+        "blended",
+    ]
+    assert "# force_fit_degree:" in text and "# area_fit_rms:" in text
+
+
+def test_extract_refuses_force_only_and_skips_with_flag(
+    records, tmp_path, data_dir, capsys
+):
+    import shutil
+
+    folder = tmp_path / "in"
+    shutil.copytree(records, folder)
+    # a force-only record next to the good ones
+    force_only = (data_dir / "record_valid.csv").read_text()
+    force_only = force_only.replace(",projected_area [ft^2]", "").replace(",10.2", "")
+    force_only = force_only.replace(",11.0", "").replace("36.0,\n", "36.0\n")
+    (folder / "f.csv").write_text(force_only)
+    out = tmp_path / "ex"
+    assert main(["extract", str(folder), "--out", str(out), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "force only" in err[0]
+    assert not out.exists()  # nothing written half
+    assert (
+        main(["extract", str(folder), "--out", str(out), "--no-plots", "--skip-bad"]) == 0
+    )
+    assert "skipped" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["SYN-0.csv", "SYN-1.csv"]
+
+
+def test_help_lists_only_real_commands():
+    result = subprocess.run(
+        [sys.executable, "-m", "parashock.cli", "--help"], capture_output=True, text=True
+    )
+    assert result.returncode == 0
+    for name in ("convert", "extract", "predict"):
+        assert name in result.stdout

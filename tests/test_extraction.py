@@ -1,0 +1,136 @@
+"""Extraction of the input functions from one record, and its round trips."""
+
+import numpy as np
+import pytest
+
+import parashock as ps
+from parashock.exceptions import ExtractionError
+from parashock.extraction import EXTRACTION_COLUMNS, extract
+from parashock.forward.reference import solve
+from parashock.generator import record_from_result
+from parashock.io.records import make_record
+from parashock.options import ModelOptions
+
+T_B = 0.15
+
+
+def _load_cell(tf):
+    return np.arange(0.0, 1.5 * tf, 1 / 2000)  # a 2 kHz load cell
+
+
+@pytest.fixture(scope="module")
+def continuity_record(truth_pair):
+    from conftest import USAF44
+
+    run = solve(truth_pair, USAF44, ModelOptions(mode="continuity"), t_eval=_load_cell)
+    # film every 10th sample: 200 frames per second
+    return run, record_from_result(run, "RT-continuity", film_every=10)
+
+
+@pytest.fixture(scope="module")
+def prescribed_record(truth_pair):
+    from conftest import USAF44
+
+    run = solve(truth_pair, USAF44, t_eval=_load_cell)
+    return run, record_from_result(run, "RT-prescribed", film_every=10)
+
+
+def test_continuity_round_trip_gives_back_phi_area_and_velocity(
+    truth_pair, continuity_record
+):
+    run, record = continuity_record
+    ex = extract(record)
+    T = ex.table["T"].to_numpy()
+    h = run.history
+    late = T >= T_B
+    phi_error = np.max(np.abs(ex.table["inflow_ratio"][late] - truth_pair.inflow(T[late])))
+    area_error = np.max(
+        np.abs(ex.table["area_ratio"] - np.interp(T, h["T"], h["area_ratio"]))
+    )
+    v_true = np.interp(T, h["T"], h["velocity"]) / record.conditions.snatch_velocity
+    v_error = np.max(np.abs(ex.table["velocity_ratio"] / v_true - 1))
+    assert phi_error < 1e-2
+    assert area_error < 1e-3
+    assert v_error < 1e-3
+
+
+def test_prescribed_round_trip_gives_back_area_and_filling_time(
+    truth_pair, prescribed_record
+):
+    run, record = prescribed_record
+    ex = extract(record)
+    T = ex.table["T"].to_numpy()
+    assert np.max(np.abs(ex.table["area_ratio"] - truth_pair.area(T))) < 1e-3
+    # the extracted phi returns the record's t_f through the continuity integral
+    again = solve(ex.functions(), record.conditions.replace(filling_time=None))
+    assert again.filling_time == pytest.approx(run.filling_time, rel=1e-4)
+
+
+def test_paper_eq7_velocity_differs_under_gravity(prescribed_record):
+    _, record = prescribed_record
+    default = extract(record)
+    paper = extract(record, velocity="paper_eq7")
+    # horizontal deployment: the path bends down and gravity adds speed the paper's
+    # form misses, so its velocity is lower at the end of the fill
+    assert paper.table["velocity_ratio"].iloc[-1] < default.table["velocity_ratio"].iloc[-1]
+
+
+def test_table_and_diagnostics(continuity_record):
+    _, record = continuity_record
+    ex = extract(record)
+    assert list(ex.table.columns) == list(EXTRACTION_COLUMNS)
+    assert ex.table["blended"].sum() == 15 and ex.table["inflow_ratio"].iloc[0] == 1.0
+    d = ex.diagnostics()
+    assert d["area_fit_monotone"] and 2 <= d["force_fit_degree"] <= 20
+    f = ex.functions()
+    assert f.area(1.0) == pytest.approx(1.0)
+
+
+def _header(**changes):
+    header = {
+        "test_id": "X",
+        "nominal_diameter": "28 ft",
+        "suspended_weight": "439 lbf",
+        "snatch_velocity": "225 ft/s",
+        "altitude": "6075 ft",
+        "filling_time": "0.93 s",
+    }
+    header.update(changes)
+    return {k: v for k, v in header.items() if v is not None}
+
+
+def test_force_only_record_is_refused_by_the_inflow_step():
+    t = np.linspace(0, 1.4, 300)
+    record = make_record(
+        _header(), {"time": ("s", t), "force": ("lbf", 1000 * np.sin(t) ** 2)}
+    )
+    with pytest.raises(ExtractionError, match="force only"):
+        extract(record)
+
+
+def test_area_samples_must_reach_the_filling_time():
+    t = np.linspace(0, 0.8, 300)
+    area = np.where(np.arange(300) % 10 == 0, 10 + 200 * t**2, np.nan)
+    record = make_record(
+        _header(),
+        {"time": ("s", t), "force": ("lbf", 1000 * t), "projected_area": ("ft^2", area)},
+    )
+    with pytest.raises(ExtractionError, match="up to T = 1"):
+        extract(record)
+
+
+def test_filling_time_is_required():
+    t = np.linspace(0, 1.4, 300)
+    area = np.where(np.arange(300) % 10 == 0, 10 + 200 * t**2, np.nan)
+    record = make_record(
+        _header(filling_time=None),
+        {"time": ("s", t), "force": ("lbf", 1000 * t), "projected_area": ("ft^2", area)},
+    )
+    with pytest.raises(ExtractionError, match="filling_time"):
+        extract(record)
+
+
+def test_matrix_row_is_refused(data_dir):
+    row = ps.read_matrix(data_dir / "matrix_valid.csv").records[0]
+    with pytest.raises(ExtractionError, match="force samples"):
+        extract(row)

@@ -1,0 +1,53 @@
+"""Least-squares polynomial force fit with the degree chosen from the data."""
+
+import numpy as np
+import pytest
+
+from parashock.exceptions import FitError
+from parashock.forcefit import fit_force
+
+TRUE = np.polynomial.Polynomial([200.0, 1500.0, -4000.0, 9000.0, -5000.0, -1500.0])
+
+
+def _noisy(n=2000, sigma=20.0, seed=3):
+    rng = np.random.default_rng(seed)
+    T = np.linspace(0, 1, n)
+    return T, TRUE(T) + rng.normal(0, sigma, n), sigma
+
+
+@pytest.mark.parametrize("rule", ["bic", "aic", "cv"])
+def test_recovers_a_known_polynomial_within_the_noise(rule):
+    T, F, sigma = _noisy()
+    fit = fit_force(T, F, rule)
+    assert 5 <= fit.degree <= 9
+    # the residual RMS estimates the noise: sigma within 5 % (chi distribution, n = 2000)
+    assert fit.residual_rms == pytest.approx(sigma, rel=0.05)
+    # the fit's error at any point: standard error sigma sqrt(k/n), k coefficients;
+    # allow 5 of them (a generous bound on the maximum over the whole range)
+    grid = np.linspace(0, 1, 501)
+    bound = 5 * sigma * np.sqrt((fit.degree + 1) / T.size) * 2
+    assert np.max(np.abs(fit(grid) - TRUE(grid))) < bound
+
+
+def test_bic_picks_the_true_degree_without_noise_penalty_games():
+    T, F, _ = _noisy(sigma=5.0)
+    fit = fit_force(T, F, "bic")
+    assert fit.degree == 5
+    assert set(fit.scores) == set(range(2, 21))
+
+
+def test_fixed_degree_reproduces_a_polynomial_exactly():
+    T = np.linspace(0, 1, 50)
+    fit = fit_force(T, TRUE(T), 5)
+    np.testing.assert_allclose(fit(T), TRUE(T), rtol=1e-11)
+    np.testing.assert_allclose(fit.coefficients(), TRUE.coef, rtol=1e-8, atol=1e-6)
+    # the exact antiderivative from 0
+    np.testing.assert_allclose(fit.impulse(T), TRUE.integ(lbnd=0)(T), rtol=1e-10, atol=1e-9)
+    assert fit.criterion == "fixed"
+
+
+def test_too_few_samples():
+    with pytest.raises(FitError, match="samples"):
+        fit_force([0, 0.5, 1.0], [1, 2, 3], "bic")
+    with pytest.raises(FitError, match="samples"):
+        fit_force([0, 0.5, 1.0], [1, 2, 3], 4)
