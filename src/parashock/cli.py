@@ -398,6 +398,52 @@ register(
 )
 
 
+# ------------------------------------------------------------------------------- synth
+
+
+def _configure_synth(p):
+    p.add_argument("--out", required=True, help="folder to write the dataset into")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="the dataset's seed (default 2026, the shipped dataset)",
+    )
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="TEST_ID",
+        help="regenerate only these records (no matrix, no truth.json)",
+    )
+
+
+def _run_synth(args) -> int:
+    from parashock.generator import DEFAULT_SEED, generate_dataset
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"option --out: expected a folder, found a file '{out}'")
+    try:
+        written = generate_dataset(
+            out,
+            seed=DEFAULT_SEED if args.seed is None else args.seed,
+            only=args.only,
+            progress=True,
+        )
+    except ValueError as exc:
+        raise UsageError(f"option --only: {exc}") from None
+    print(f"wrote {len(written)} files to {out}")
+    return 0
+
+
+register(
+    "synth",
+    "write the manufactured USAF-style reference dataset (records whose truth is known)",
+    _configure_synth,
+    _run_synth,
+)
+
+
 # ------------------------------------------------------------------------------- main
 
 
