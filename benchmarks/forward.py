@@ -27,9 +27,9 @@ from parashock.options import ModelOptions
 FT, LBF, G = 0.3048, 4.4482216152605, 9.80665
 
 
-def functions() -> InputFunctions:
-    """The shipped unique functions, or a documented analytic pair without them."""
-    path = shipped_functions_path()
+def functions(mode: str = "prescribed_area") -> InputFunctions:
+    """The shipped unique functions of a mode (an analytic pair without them)."""
+    path = shipped_functions_path(mode)
     if path is not None:
         return read_functions(path)
     T = np.round(np.linspace(0, 1, 101), 12)
@@ -65,7 +65,7 @@ def main(argv=None) -> None:
         "--mode", default="prescribed_area", choices=("prescribed_area", "continuity")
     )
     args = parser.parse_args(argv)
-    pair = functions()
+    pair = functions(args.mode)
     options = ModelOptions(mode=args.mode)
     all_cases = cases(args.cases)
     start = time.perf_counter()

@@ -6,6 +6,19 @@ import pytest
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 DATA = Path(__file__).parent / "data"
+
+# predict USAF test 44's conditions (add --functions, --json...)
+PREDICT_44 = [
+    "predict",
+    "--nominal-diameter",
+    "28 ft",
+    "--suspended-weight",
+    "439 lbf",
+    "--snatch-velocity",
+    "225 ft/s",
+    "--altitude",
+    "6075 ft",
+]
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -60,17 +60,17 @@ def test_batch_agrees_with_reference(truth_pair, options):
 def test_histories_match_the_reference(truth_pair, usaf44):
     batch = solve_batch(truth_pair, [usaf44])
     h = batch.history(0)
-    ref = solve(truth_pair, usaf44, t_eval=h["t"].to_numpy())
-    np.testing.assert_allclose(h["velocity"], ref.history["velocity"], rtol=1e-7)
-    # the force jumps at T_0 and T = 1; compare away from those two points
-    smooth = (np.abs(h["T"] - 0.15) > 1e-9) & (np.abs(h["T"] - 1.0) > 1e-9)
+    # T_0 and T = 1 appear twice in the batch history, with the force's one-sided
+    # values (it jumps there); compare the rest with the reference at the same times
+    steps = np.diff(h["T"])
+    assert np.all(steps >= 0) and np.sum(steps == 0) == 2
+    once = h[np.concatenate([[True], steps > 0])]
+    smooth = once[(np.abs(once["T"] - 0.15) > 1e-9) & (np.abs(once["T"] - 1.0) > 1e-9)]
+    ref = solve(truth_pair, usaf44, t_eval=smooth["t"].to_numpy())
+    np.testing.assert_allclose(smooth["velocity"], ref.history["velocity"], rtol=1e-7)
     np.testing.assert_allclose(
-        h["force"][smooth],
-        ref.history["force"][smooth],
-        rtol=1e-6,
-        atol=1e-6 * ref.max_force,
+        smooth["force"], ref.history["force"], rtol=1e-6, atol=1e-6 * ref.max_force
     )
-    assert np.all(np.diff(h["T"]) > 0)
 
 
 def test_per_case_functions_and_imposed_filling_time(truth_pair, usaf44):

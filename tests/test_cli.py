@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import PREDICT_44
 
 import parashock as ps
 from parashock.cli import main
@@ -14,17 +15,7 @@ from parashock.functions import write_functions
 from parashock.generator import record_from_result
 from parashock.options import ModelOptions
 
-PREDICT = [
-    "predict",
-    "--nominal-diameter",
-    "28 ft",
-    "--suspended-weight",
-    "439 lbf",
-    "--snatch-velocity",
-    "225 ft/s",
-    "--altitude",
-    "6075 ft",
-]
+PREDICT = PREDICT_44
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,13 @@
 """parashock: parachute opening-shock analysis.
 
-Test records -> force fit -> impulse velocity -> canopy geometry -> inflow function
--> averaging into near-unique functions -> forward solver -> validation and
-prediction.
+The data's way through the package, one module per stage:
+
+record (:mod:`parashock.io`) -> force fit (:mod:`~parashock.forcefit`) -> impulse
+velocity (:mod:`~parashock.velocity`, Eq. 7) -> canopy geometry
+(:mod:`~parashock.geometry`, Eqs. 8-10, 20-21) -> inflow (:mod:`~parashock.inflow`,
+Eqs. 11-12) -> averaging (:mod:`~parashock.averaging`) -> forward solver
+(:mod:`parashock.forward`, Eqs. 2-5, 13-14, 16-19) -> validation and prediction
+(:mod:`~parashock.validation`).
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -12,7 +17,14 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a bare source tree
     __version__ = "0+unknown"
 
+from parashock.averaging import DerivedFunctions, derive
 from parashock.conditions import Conditions
+from parashock.extraction import ExtractionResult, extract
+from parashock.forward.batch import solve_batch
+from parashock.forward.reference import solve
+from parashock.forward.twobody import ElasticLines, nylon_lines
+from parashock.functions import InputFunctions, read_functions, write_functions
+from parashock.geometry import CanopyGeometry
 from parashock.io import (
     Dataset,
     TestMatrix,
@@ -25,18 +37,36 @@ from parashock.io import (
     write_matrix,
     write_record,
 )
+from parashock.options import ModelOptions
+from parashock.validation import ValidationReport, leave_one_out, validate
 
 __all__ = [
     "__version__",
+    "CanopyGeometry",
     "Conditions",
     "Dataset",
+    "DerivedFunctions",
+    "ElasticLines",
+    "ExtractionResult",
+    "InputFunctions",
+    "ModelOptions",
     "TestMatrix",
     "TestRecord",
+    "ValidationReport",
+    "derive",
+    "extract",
+    "leave_one_out",
     "make_record",
+    "nylon_lines",
     "read_dataset",
+    "read_functions",
     "read_matrix",
     "read_record",
+    "solve",
+    "solve_batch",
+    "validate",
     "write_dataset",
+    "write_functions",
     "write_matrix",
     "write_record",
 ]

@@ -97,9 +97,10 @@ def _add_model_options(parser, modes=True):
 def _model_options(args):
     from parashock.options import ModelOptions
 
+    mode = getattr(args, "mode", "prescribed_area")
     try:
         return ModelOptions(
-            mode=getattr(args, "mode", "prescribed_area"),
+            mode="prescribed_area" if mode == "both" else mode,
             cap=args.cap,
             apparent_mass=args.apparent_mass,
             initial_phase=args.initial_phase,
@@ -178,54 +179,44 @@ def _degree(text: str):
     return value
 
 
-def _configure_extract(p):
-    p.add_argument("dataset", nargs="+", help="record CSVs, folders, .h5 files")
-    p.add_argument("--out", required=True, help="folder for <test_id>.csv and .png")
-    p.add_argument(
+def _add_extraction_options(p):
+    group = p.add_argument_group("extraction options")
+    group.add_argument(
         "--force-degree",
         type=_degree,
         default="bic",
         help="force fit degree, or bic, aic, cv (default bic)",
     )
-    p.add_argument("--max-degree", type=int, default=20, help="largest degree tried (20)")
-    p.add_argument(
+    group.add_argument(
+        "--max-degree", type=int, default=20, help="largest degree tried (20)"
+    )
+    group.add_argument(
         "--velocity",
         choices=("load_equation", "paper_eq7"),
         default="load_equation",
         help="velocity from the impulse (default: "
         "the load's equation of motion; paper_eq7: Eq. 7 as printed)",
     )
-    p.add_argument(
+    group.add_argument(
         "--blend-below",
         type=float,
         default=0.15,
         help="T_b of the T -> 0 treatment of phi (default 0.15; 0 disables)",
     )
-    p.add_argument("--no-plots", action="store_true", help="write the tables only")
     p.add_argument(
         "--skip-bad",
         action="store_true",
-        help="go on past records that cannot be read or extracted, listing them",
+        help="go on past files and records that cannot be used, listing them",
     )
-    _add_units(p)
-    _add_model_options(p, modes=False)
 
 
-def _run_extract(args) -> int:
+def _extract_all(args, records, options):
+    """Extract every record; with --skip-bad, list those that fail instead."""
     from parashock.exceptions import ExtractionError, InputError
     from parashock.extraction import extract
-    from parashock.io import read_dataset
-    from parashock.io.atomic import write_files
-    from parashock.io.records import safe_name
-    from parashock.io.tables import format_extraction
 
-    out = Path(args.out)
-    _check_outputs([out], args.dataset)
-    options = _model_options(args)
-    dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
-    skipped = list(dataset.skipped)
-    results = []
-    for record in _progress(dataset.records, len(dataset.records), "extract"):
+    results, skipped = [], []
+    for record in _progress(records, len(records), "extract"):
         try:
             results.append(
                 extract(
@@ -241,9 +232,33 @@ def _run_extract(args) -> int:
             if not args.skip_bad:
                 raise
             skipped.append((record.source or record.test_id, str(exc)))
-    peak_only = sum(len(m.records) for m in dataset.matrices)
     if not results:
         raise ExtractionError("no record could be extracted (records need force and area)")
+    return results, skipped
+
+
+def _configure_extract(p):
+    p.add_argument("dataset", nargs="+", help="record CSVs, folders, .h5 files")
+    p.add_argument("--out", required=True, help="folder for <test_id>.csv and .png")
+    p.add_argument("--no-plots", action="store_true", help="write the tables only")
+    _add_extraction_options(p)
+    _add_units(p)
+    _add_model_options(p, modes=False)
+
+
+def _run_extract(args) -> int:
+    from parashock.io import read_dataset
+    from parashock.io.atomic import write_files
+    from parashock.io.records import safe_name
+    from parashock.io.tables import format_extraction
+
+    out = Path(args.out)
+    _check_outputs([out], args.dataset)
+    options = _model_options(args)
+    dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
+    results, skipped = _extract_all(args, dataset.records, options)
+    skipped = list(dataset.skipped) + skipped
+    peak_only = sum(len(m.records) for m in dataset.matrices)
     files = {}
     for result in results:
         stem = safe_name(result.test_id)
@@ -274,6 +289,196 @@ register(
     "extract each record's area and inflow functions (tables and figures)",
     _configure_extract,
     _run_extract,
+)
+
+
+# ------------------------------------------------------------------------------ derive
+
+
+def _configure_derive(p):
+    from parashock.averaging import METHODS
+
+    p.add_argument("dataset", nargs="+", help="record CSVs, folders, .h5 files")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="mean",
+        help="mean, median, select (the paper's) or fit (default mean)",
+    )
+    p.add_argument("--out", required=True, help="function table to write (.csv or .h5)")
+    p.add_argument("--figure", help="also draw the functions with the tests' spread (PNG)")
+    _add_extraction_options(p)
+    _add_model_options(p)
+
+
+def _run_derive(args) -> int:
+    from parashock.averaging import derive
+    from parashock.functions import write_functions
+    from parashock.io import read_dataset
+
+    _check_outputs([args.out, args.figure], args.dataset)
+    options = _model_options(args)
+    dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
+    extractions, skipped = _extract_all(args, dataset.records, options)
+    derived = derive(
+        extractions, args.method, mode=options.mode, options=options, progress=True
+    )
+    write_functions(derived.functions, args.out)
+    if args.figure:
+        from parashock.plots.validation_plots import plot_unique_functions
+
+        plot_unique_functions(derived.functions, extractions, args.figure)
+    line = f"derived {args.method} functions from {len(extractions)} tests into {args.out}"
+    if args.method == "select":
+        line += f" (selected: {derived.details['selected']})"
+    if args.method == "fit":
+        d = derived.details
+        line += f" (misfit {d['cost_start']:.4g} -> {d['cost_end']:.4g})"
+    print(line)
+    for source, why in list(dataset.skipped) + skipped:
+        print(f"skipped {source}: {' '.join(why.split())}")
+    return 0
+
+
+register(
+    "derive",
+    "derive near-unique area and inflow functions from many tests",
+    _configure_derive,
+    _run_derive,
+)
+
+
+# ---------------------------------------------------------------------------- validate
+
+
+def _configure_validate(p):
+    from parashock.averaging import METHODS
+    from parashock.options import MODES
+
+    p.add_argument("dataset", nargs="+", help="records, test matrices, folders, .h5 files")
+    p.add_argument(
+        "--functions", help="function table (default: the shipped unique functions)"
+    )
+    p.add_argument(
+        "--mode",
+        choices=(*MODES, "both"),
+        default="prescribed_area",
+        help="forward mode(s) of the predictions (default prescribed_area; "
+        "both: side by side, prescribed_area in the FORMAT columns)",
+    )
+    p.add_argument("--out", required=True, help="report CSV, one row per test")
+    p.add_argument(
+        "--loo",
+        choices=METHODS,
+        metavar="METHOD",
+        help="leave-one-test-out: predict each record with the METHOD functions "
+        "derived from all the other records (instead of --functions)",
+    )
+    p.add_argument(
+        "--figures",
+        metavar="DIR",
+        help="also draw measured and calculated force histories and deviations",
+    )
+    _add_extraction_options(p)
+    _add_units(p)
+    _add_model_options(p, modes=False)
+
+
+def _run_validate(args) -> int:
+    import pandas as pd
+
+    from parashock.functions import read_functions
+    from parashock.io import read_dataset
+    from parashock.io.atomic import atomic_write_text
+    from parashock.options import MODES
+    from parashock.validation import leave_one_out, validate
+
+    if args.loo and args.functions:
+        raise UsageError("options --loo and --functions: give one, not both")
+    modes = MODES if args.mode == "both" else (args.mode,)
+    # one table for every mode, or each mode's own shipped table
+    tables = {} if args.loo else {mode: _functions_path(args, mode) for mode in modes}
+    _check_outputs([args.out, args.figures], [*args.dataset, *tables.values()])
+    options = _model_options(args)
+    dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
+    skipped = list(dataset.skipped)
+    if args.loo:
+        extractions, bad = _extract_all(args, dataset.records, options)
+        skipped += bad
+        report = leave_one_out(
+            extractions, args.loo, modes=modes, options=options, progress=True
+        )
+        functions = None
+    else:
+        functions = {mode: read_functions(path) for mode, path in tables.items()}
+        tests = list(dataset)
+        if not tests:
+            raise UsageError("expected tests to validate against, found none")
+        names = {
+            f"{pair.metadata.get('method', 'functions')} functions of {tables[mode].name}"
+            for mode, pair in functions.items()
+        }
+        report = validate(
+            functions, tests, modes=modes, options=options, label=", ".join(sorted(names))
+        )
+    frame = report.to_frame(args.units, primary=modes[0])
+    frame["note"] = ""
+    if skipped:
+        rows = pd.DataFrame(
+            {
+                "test_id": [Path(src).stem for src, _ in skipped],
+                "kind": "skipped",
+                "note": [" ".join(why.split()) for _, why in skipped],
+            }
+        )
+        frame = pd.concat([frame, rows], ignore_index=True)
+    atomic_write_text(Path(args.out), frame.to_csv(index=False, float_format="%.6g"))
+    if args.figures:
+        _validation_figures(args, dataset, report, functions, options)
+    print(report.table1(args.units))
+    for source, why in skipped:
+        print(f"skipped {source}: {' '.join(why.split())}")
+    return 0
+
+
+def _validation_figures(args, dataset, report, functions, options):
+    """Force histories (measured and calculated) per record, and the deviations."""
+    from parashock.forward.reference import solve
+    from parashock.io.atomic import write_files
+    from parashock.io.records import safe_name
+    from parashock.plots.forward_plots import plot_force_comparison
+    from parashock.plots.validation_plots import plot_deviations, plot_unique_functions
+
+    files = {"deviations.png": lambda p: plot_deviations({report.label: report}, p)}
+    if functions is not None:
+        for mode, pair in functions.items():
+            files[f"functions-{mode}.png"] = lambda p, pair=pair: plot_unique_functions(
+                pair, path=p
+            )
+        for record in dataset.records:
+
+            def figure(p, record=record):
+                runs = {}
+                for mode, pair in functions.items():
+                    try:
+                        runs[f"calculated ({mode})"] = solve(
+                            pair,
+                            record.conditions.replace(filling_time=None),
+                            options.replace(mode=mode),
+                        )
+                    except ParashockError:
+                        continue
+                plot_force_comparison(record, runs, p, units=args.units)
+
+            files[f"force-{safe_name(record.test_id)}.png"] = figure
+    write_files(Path(args.figures), files)
+
+
+register(
+    "validate",
+    "check functions against every test with the forward solver (Table 1)",
+    _configure_validate,
+    _run_validate,
 )
 
 
@@ -325,15 +530,17 @@ def _conditions_from_args(args):
         raise UsageError(f"option {option}: {exc.message}") from None
 
 
-def _functions_path(args):
+def _functions_path(args, mode=None):
     from parashock.data import shipped_functions_path
 
     if args.functions:
         return Path(args.functions)
-    path = shipped_functions_path()
+    mode = mode or getattr(args, "mode", "prescribed_area")
+    path = shipped_functions_path(mode)
     if path is None:
         raise UsageError(
-            "expected --functions TABLE: this installation ships no unique functions yet"
+            "expected --functions TABLE: this installation ships no unique functions "
+            f"for the {mode} mode"
         )
     return path
 

@@ -32,7 +32,16 @@ from parashock.io.records import TestRecord
 from parashock.options import ModelOptions
 from parashock.velocity import VelocityHistory, impulse_velocity
 
-__all__ = ["ExtractionResult", "extract", "DEFAULT_GRID", "EXTRACTION_COLUMNS"]
+__all__ = [
+    "ExtractionResult",
+    "extract",
+    "DEFAULT_GRID",
+    "EXTRACTION_COLUMNS",
+    "AREA_AFTER_FILL",
+]
+
+AREA_AFTER_FILL = 0.25
+"""Area samples up to T = 1 + this join the area fit (beyond the break at T = 1)."""
 
 DEFAULT_GRID = np.round(np.linspace(0.0, 1.0, 101), 12)
 """The default grid of T: 0 to 1 by 0.01."""
@@ -134,9 +143,9 @@ def _area_samples(record: TestRecord, tf: float, max_start: float):
             f"record '{record.test_id}' ({record.source}): expected area samples from "
             f"T <= {max_start:g}, found the first at T = {T.min():.3g}"
         )
-    # the fill ends at T = 1: later samples (a fully open, breathing canopy) would
-    # round off the corner of the area history there
-    keep = T <= 1.0 + 1e-9
+    # the fill ends at T = 1, where the growth stops: the fit breaks its slope there
+    # and takes the frames of the next quarter of t_f to set the level at T = 1
+    keep = T <= 1.0 + AREA_AFTER_FILL
     return T[keep], sp[keep]
 
 
@@ -209,7 +218,13 @@ def extract(
         max_degree=max_degree,
         domain=(0.0, 1.0),
     )
-    area_fit = fit_area(T_area, sp, monotone=area_monotone, domain=(0.0, 1.0))
+    area_fit = fit_area(
+        T_area,
+        sp,
+        monotone=area_monotone,
+        domain=(0.0, max(1.0, float(T_area.max()))),
+        break_at=1.0,
+    )
     sp_full = float(area_fit(1.0))
     if not sp_full > 0:
         raise ExtractionError(f"{label}: the area fit at T = 1 is not positive")

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -82,6 +82,9 @@ class TruthModel:
         Range of the line force at T = 0, as a fraction of 0.5 rho v_s^2 C_D0 S0. [-]
     line_damping_ratio : float
         Damping of the lines as a fraction of critical (with the load). [-]
+    line_safety_factor : float
+        Rated strength of all lines over the single-body model's opening force, at
+        least (the cord is 550 lbf, or 100 lbf below 10 ft, whichever is stronger). [-]
     """
 
     inflow_end: float = 0.15
@@ -95,6 +98,7 @@ class TruthModel:
     parachute_areal_mass: float = 0.09
     snatch_fraction: tuple[float, float] = (0.01, 0.04)
     line_damping_ratio: float = 0.15
+    line_safety_factor: float = 2.0
 
 
 TRUTH = TruthModel()
@@ -249,8 +253,15 @@ def _rng(seed: int, index: int):
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
 
 
-def draw(plan: Plan, index: int, seed: int = DEFAULT_SEED, truth: TruthModel = TRUTH):
+def draw(
+    plan: Plan, index: int, seed: int = DEFAULT_SEED, truth: TruthModel = TRUTH, clean=False
+):
     """The draws of test ``index``: variation of the truth and measurement settings.
+
+    With ``clean`` the test keeps the central truth (no variation of phi, C_Dp or
+    a(0)), has no measurement error, and is sampled finely: film at 64 frames per
+    second from t = 0, the load cell at 6000 samples per estimated filling time
+    (2-20 kHz), so that the sampled peak of a sharply ending fill is the model's.
 
     Returns
     -------
@@ -281,6 +292,29 @@ def draw(plan: Plan, index: int, seed: int = DEFAULT_SEED, truth: TruthModel = T
         filling_time_error=_clipped(rng, 0.02),
         seed=[seed, index],
     )
+    if clean:
+        d = replace(
+            d,
+            inflow_end=truth.inflow_end,
+            inflow_exponent=truth.inflow_exponent,
+            inflow_level=0.0,
+            drag_coefficient=1.786,
+            initial_area_ratio=truth.initial_area_ratio,
+            force_noise=0.0,
+            area_noise=0.0,
+            filling_time_error=0.0,
+            # film at the top of the realistic range; the load cell fast enough to
+            # resolve the sharp end of a fill: 6000 samples per estimated t_f (8 D0/v_s)
+            force_rate=float(
+                np.clip(
+                    round(6000 * plan.velocity_fps / (8 * plan.diameter_ft), -3),
+                    2000,
+                    20000,
+                )
+            ),
+            film_rate=64.0,
+            film_phase=0.0,  # the film, like the load cell, starts at t = 0
+        )
     return d, rng
 
 
@@ -362,14 +396,18 @@ def truth_run(
     def sample_times(tf):
         return np.arange(0, int(math.floor(1.5 * tf * rate)) + 1) / rate
 
+    single = solve(functions, conditions, options, t_eval=sample_times, rtol=rtol)
     if not lines:
-        return solve(functions, conditions, options, t_eval=sample_times, rtol=rtol)
+        return single
     q_full = 0.5 * conditions.air_density * conditions.snatch_velocity**2 * 0.75
+    # the lines are rated for twice the opening force (of the single-body model)
     elastic = nylon_lines(
         conditions.nominal_diameter,
         conditions.suspended_mass,
         damping_ratio=truth.line_damping_ratio,
         initial_force=d.snatch_fraction * q_full * conditions.nominal_area,
+        design_force=single.max_force,
+        safety_factor=truth.line_safety_factor,
     )
     return solve(
         functions, conditions, options, lines=elastic, t_eval=sample_times, rtol=rtol
@@ -390,7 +428,9 @@ def _measured_filling_time(tf_true: float, error: float) -> float:
     return round(tf, 2) if tf >= 0.5 else round(tf, 3)
 
 
-def measure(plan: Plan, d: Draw, run, rng, truth: TruthModel = TRUTH) -> TestRecord:
+def measure(
+    plan: Plan, d: Draw, run, rng, truth: TruthModel = TRUTH, clean: bool = False
+) -> TestRecord:
     """Turn a truth run into a record: load cell, film, and a measured t_f.
 
     Force: the truth plus Gaussian noise (``force_noise`` of the peak), through a
@@ -399,7 +439,8 @@ def measure(plan: Plan, d: Draw, run, rng, truth: TruthModel = TRUTH) -> TestRec
     frames every 1/``film_rate`` s from a random phase, on the nearest force
     sample, the truth times (1 + N(0, ``area_noise``)), 4 significant digits in
     ft^2. Filling time: the truth (first Sp = Sp_max) times (1 + error), rounded to
-    0.01 s (0.001 s below 0.5 s).
+    0.01 s (0.001 s below 0.5 s). ``clean``: the truth itself, unfiltered, at full
+    precision, with the exact filling time.
     """
     from scipy.signal import butter, lfilter, lfilter_zi
 
@@ -409,14 +450,18 @@ def measure(plan: Plan, d: Draw, run, rng, truth: TruthModel = TRUTH) -> TestRec
     noisy = force + rng.normal(0.0, d.force_noise * run.max_force, t.size)
     b, a = butter(2, 0.4)  # cut-off fc = fs/5, i.e. Wn = fc / (fs/2) = 0.4
     filtered, _ = lfilter(b, a, noisy, zi=lfilter_zi(b, a) * noisy[0])
-    force_lbf = _round_sig(filtered / LBF, 5)
+    force_lbf = force / LBF if clean else _round_sig(filtered / LBF, 5)
     frames = np.arange(d.film_phase, t[-1] * d.film_rate + 1) / d.film_rate
-    index = np.unique(np.clip(np.round(frames * d.force_rate).astype(int), 0, t.size - 1))
+    index = np.unique(np.round(frames * d.force_rate).astype(int))
+    index = index[index < t.size]
     area = np.full(t.size, np.nan)
     true_area = h["projected_area"].to_numpy()[index]
     area[index] = true_area * (1 + rng.normal(0.0, d.area_noise, index.size))
-    area_ft2 = _round_sig(area / FT**2, 4)
-    tf = _measured_filling_time(run.filling_time, d.filling_time_error)
+    area_ft2 = area / FT**2 if clean else _round_sig(area / FT**2, 4)
+    if clean:
+        tf = run.filling_time
+    else:
+        tf = _measured_filling_time(run.filling_time, d.filling_time_error)
     chute_lbf = run.conditions.parachute_mass * STANDARD_GRAVITY / LBF
     header = {
         "test_id": plan.test_id,
@@ -428,7 +473,7 @@ def measure(plan: Plan, d: Draw, run, rng, truth: TruthModel = TRUTH) -> TestRec
         else f"{chute_lbf:.3f} lbf",
         "snatch_velocity": f"{plan.velocity_fps:g} ft/s",
         "altitude": f"{plan.altitude_ft:g} ft",
-        "filling_time": f"{tf:g} s",
+        "filling_time": f"{tf!r} s" if clean else f"{tf:g} s",
         "trajectory_angle": "90 deg",
     }
     if plan.kind == "wind_tunnel":
@@ -439,7 +484,7 @@ def measure(plan: Plan, d: Draw, run, rng, truth: TruthModel = TRUTH) -> TestRec
     )
     if plan.notes:
         header["notes"] = plan.notes
-    times = np.round(t, 6)
+    times = t if clean else np.round(t, 6)
     columns = {
         "time": ("s", times),
         "force": ("lbf", force_lbf),
@@ -463,18 +508,36 @@ def _truth_summary(plan, d, run, tf_recorded):
 
 
 def generate_record(
-    plan: Plan, index: int, seed: int = DEFAULT_SEED, truth: TruthModel = TRUTH
+    plan: Plan,
+    index: int,
+    seed: int = DEFAULT_SEED,
+    truth: TruthModel = TRUTH,
+    clean: bool = False,
 ):
     """One manufactured record and a summary of its truth.
+
+    Parameters
+    ----------
+    plan : Plan
+        The test.
+    index : int
+        Its index (keys its random stream).
+    seed : int, optional
+        The dataset's seed.
+    truth : TruthModel, optional
+        The truth's parameters.
+    clean : bool, optional
+        Central truth, single-body model (no elastic lines) and no measurement
+        error: a record the toolkit's own model describes exactly.
 
     Returns
     -------
     tuple
         ``(TestRecord, dict)``.
     """
-    d, rng = draw(plan, index, seed, truth)
-    run = truth_run(plan, d, truth)
-    record = measure(plan, d, run, rng, truth)
+    d, rng = draw(plan, index, seed, truth, clean)
+    run = truth_run(plan, d, truth, lines=not clean)
+    record = measure(plan, d, run, rng, truth, clean)
     return record, _truth_summary(plan, d, run, record.conditions.filling_time)
 
 

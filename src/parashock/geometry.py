@@ -129,9 +129,9 @@ def inlet_diameter(
     float or numpy.ndarray
         Inlet diameter d = Ls Dp / (Ls + D0/2 - k_a Dp). [m]
     """
-    ls = nominal_diameter if line_length is None else line_length
-    _, _, d, _, _ = _shape(projected_diameter, nominal_diameter, ls, get_cap(cap), True)
-    return d
+    return CanopyGeometry(nominal_diameter, line_length, cap).inlet_diameter(
+        projected_diameter
+    )
 
 
 def canopy_volume(
@@ -155,10 +155,7 @@ def canopy_volume(
     float or numpy.ndarray
         Volume V. [m^3]
     """
-    ls = nominal_diameter if line_length is None else line_length
-    c = get_cap(cap)
-    dp, _, d, h_outer, h_inner = _shape(projected_diameter, nominal_diameter, ls, c, True)
-    return np.pi / 12 * (c.volume_coefficient * dp**3 + dp**2 * h_outer - d**2 * h_inner)
+    return CanopyGeometry(nominal_diameter, line_length, cap).volume(projected_diameter)
 
 
 def canopy_volume_derivative(
@@ -182,8 +179,9 @@ def canopy_volume_derivative(
     float or numpy.ndarray
         dV/dDp. [m^2]
     """
-    ls = nominal_diameter if line_length is None else line_length
-    return CanopyGeometry(nominal_diameter, ls, cap).volume_derivative(projected_diameter)
+    return CanopyGeometry(nominal_diameter, line_length, cap).volume_derivative(
+        projected_diameter
+    )
 
 
 @dataclass(frozen=True)
@@ -250,9 +248,7 @@ class CanopyGeometry:
 
     def volume(self, projected_diameter, check: bool = True):
         """Canopy volume V, Eqs. 8 and 20. [m^3]"""
-        dp, _, d, h_outer, h_inner = self._shape(projected_diameter, check)
-        k_v = self.cap.volume_coefficient
-        return np.pi / 12 * (k_v * dp**3 + dp**2 * h_outer - d**2 * h_inner)
+        return self.evaluate(projected_diameter, check)[2]
 
     def volume_ratio(self, projected_diameter, check: bool = True):
         """V / V_max, Eq. 9. [-]"""

@@ -36,7 +36,7 @@ from parashock.forward.model import (
     mass_terms,
 )
 from parashock.forward.peaks import segment_peaks
-from parashock.forward.results import BatchResult
+from parashock.forward.results import BatchResult, history_columns
 from parashock.functions import InputFunctions
 from parashock.options import ModelOptions
 
@@ -349,10 +349,15 @@ class _Chunk:
                 np.where(rb > 0, xb / 2, xb * 2),
             )
             xn = np.where(inside, secant, fallback)
-            exact = live & (rb == 0)
-            small = live & inside & (np.abs(xn - xb) <= tol * xb)
-            tf = np.where(exact, xb, np.where(small, xn, tf))
-            done |= exact | small
+            # converged: a residual at round-off, a step below tol, or a bracket
+            # narrower than tol (the secant may sit on a bracket end near the root)
+            exact = live & (np.abs(rb) <= 1e-14)
+            small = live & ~exact & (np.abs(xn - xb) <= tol * xb)
+            narrow = live & ~exact & ~small & bracketed & (hi - lo <= tol * xb)
+            tf = np.where(
+                exact, xb, np.where(small, xn, np.where(narrow, 0.5 * (lo + hi), tf))
+            )
+            done |= exact | small | narrow
             xa, ra = np.where(done, xa, xb), np.where(done, ra, rb)
             xb = np.where(done, xb, xn)
         active = np.flatnonzero(~done)
@@ -469,10 +474,9 @@ class _Chunk:
 
     def _histories(self, derived, tf):
         columns = {k: [] for k in ("T", "v", "theta", "Sp", "a", "mi", "ma", "F")}
-        last = len(derived) - 1
-        for j, (_, nodes, states, _, dyn, a) in enumerate(derived):
-            # drop the left-limit node at each inner boundary: it starts the next segment
-            cut = slice(None) if j == last else slice(None, -1)
+        for _, nodes, states, _, dyn, a in derived:
+            # every node, so T_0 and T = 1 appear twice: the force's one-sided values
+            cut = slice(None)
             nodes = np.where(_padding(nodes), np.nan, nodes)
             columns["T"].append(nodes[:, cut])
             columns["v"].append(states[0][:, cut])
@@ -486,18 +490,18 @@ class _Chunk:
                 np.broadcast_to(np.asarray(dyn.apparent_mass).T, nodes.shape)[:, cut]
             )
             columns["F"].append(np.asarray(dyn.force).T[:, cut])
-        cols = {k: np.concatenate(v, axis=1) for k, v in columns.items()}
-        return {
-            "t": cols["T"] * tf[:, None],
-            "T": cols["T"],
-            "velocity": cols["v"],
-            "trajectory_angle": cols["theta"],
-            "projected_area": cols["Sp"],
-            "area_ratio": cols["a"],
-            "included_mass": cols["mi"],
-            "apparent_mass": cols["ma"],
-            "force": cols["F"],
-        }
+        c = {k: np.concatenate(v, axis=1) for k, v in columns.items()}
+        return history_columns(
+            c["T"],
+            c["v"],
+            c["theta"],
+            c["Sp"],
+            c["a"],
+            c["mi"],
+            c["ma"],
+            c["F"],
+            tf[:, None],
+        )
 
 
 def _padding(nodes: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ from parashock.forward.model import (
     initial_phase_end,
 )
 from parashock.forward.peaks import segment_peaks
-from parashock.forward.results import ForwardResult
+from parashock.forward.results import ForwardResult, history_columns
 from parashock.functions import InputFunctions
 from parashock.options import ModelOptions
 
@@ -107,37 +107,24 @@ class _Case:
         s_in = self.cases.geometry.inlet_area(self.dp_max * np.sqrt(a), check=False)
         return a, f.area_rate(T), s_in * f.inflow(T) * v
 
-    def evaluate(self, kind, T, y, tf):
-        """Dynamics and the derivative vector dy/dT at (T, y)."""
+    def terms(self, kind, T, y, tf):
+        """Dynamics, area ratio and dz/dT at (T, y)."""
         a, rate, dz = self.state_terms(kind, T, y, tf)
+        inflating, open_canopy = kind != _INITIAL, kind == _OPEN
         dyn = dynamics(
-            self.cases,
-            T,
-            y[0],
-            y[1],
-            a,
-            rate,
-            tf,
-            kind != _INITIAL,
-            open_canopy=kind == _OPEN,
+            self.cases, T, y[0], y[1], a, rate, tf, inflating, open_canopy=open_canopy
         )
+        return dyn, a, dz
+
+    def evaluate(self, kind, T, y, tf):
+        """Dynamics and area ratio at (T, y)."""
+        dyn, a, _ = self.terms(kind, T, y, tf)
         return dyn, a
 
     def rhs(self, kind, tf):
         def fun(T, y):
             self.nfev += 1
-            a, rate, dz = self.state_terms(kind, T, y, tf)
-            dyn = dynamics(
-                self.cases,
-                T,
-                y[0],
-                y[1],
-                a,
-                rate,
-                tf,
-                kind != _INITIAL,
-                open_canopy=kind == _OPEN,
-            )
+            dyn, _, dz = self.terms(kind, T, y, tf)
             return np.array(
                 [
                     float(tf * dyn.dv_dt[0]),
@@ -277,7 +264,9 @@ class _Case:
                 solutions.append((kind, lo, hi, sol))
                 y = sol.y[:, -1]
         v_fill = next(float(sol.sol(1.0)[0]) for _, _, hi, sol in solutions if hi == 1.0)
-        # history on a grid (a point on a boundary belongs to the segment after it)
+        # history on a grid; on the default grid T_0 and T = 1 appear twice, with the
+        # one-sided values of the force (which jumps there); given times appear once,
+        # a time on a boundary belonging to the segment after it
         if t_eval is None:
             grid = np.unique(np.concatenate([np.linspace(0.0, t_end, n_points), [t0, 1.0]]))
         else:
@@ -291,8 +280,8 @@ class _Case:
             grid = np.minimum(grid, t_end)
         columns = {k: [] for k in ("T", "v", "theta", "Sp", "a", "mi", "ma", "F")}
         for j, (kind, lo, hi, sol) in enumerate(solutions):
-            last = j == len(solutions) - 1
-            pts = grid[(grid >= lo) & ((grid < hi) | (last & (grid <= hi)))]
+            closed = t_eval is None or j == len(solutions) - 1
+            pts = grid[(grid >= lo) & ((grid < hi) | (closed & (grid <= hi)))]
             if pts.size == 0:
                 continue
             ys = sol.sol(pts)
@@ -308,19 +297,11 @@ class _Case:
                 ("F", dyn.force),
             ):
                 columns[key].append(np.broadcast_to(values, pts.shape))
-        cols = {k: np.concatenate(v) for k, v in columns.items()}
+        c = {k: np.concatenate(v) for k, v in columns.items()}
         history = pd.DataFrame(
-            {
-                "t": cols["T"] * tf,
-                "T": cols["T"],
-                "velocity": cols["v"],
-                "trajectory_angle": cols["theta"],
-                "projected_area": cols["Sp"],
-                "area_ratio": cols["a"],
-                "included_mass": cols["mi"],
-                "apparent_mass": cols["ma"],
-                "force": cols["F"],
-            }
+            history_columns(
+                c["T"], c["v"], c["theta"], c["Sp"], c["a"], c["mi"], c["ma"], c["F"], tf
+            )
         )
         # peak: per segment on a fine node grid, refined on the dense output
         nodes, forces, evaluators = [], [], []

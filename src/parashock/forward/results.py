@@ -10,7 +10,7 @@ import pandas as pd
 from parashock.conditions import Conditions
 from parashock.options import ModelOptions
 
-__all__ = ["ForwardResult", "BatchResult", "HISTORY_COLUMNS"]
+__all__ = ["ForwardResult", "BatchResult", "HISTORY_COLUMNS", "history_columns"]
 
 #: Columns of a force-time history, with the kind of quantity of each.
 HISTORY_COLUMNS = {
@@ -26,6 +26,21 @@ HISTORY_COLUMNS = {
 }
 
 
+def history_columns(T, velocity, angle, area, area_ratio, included, apparent, force, tf):
+    """The history columns of :data:`HISTORY_COLUMNS` from the solver's arrays (SI)."""
+    return {
+        "t": T * tf,
+        "T": T,
+        "velocity": velocity,
+        "trajectory_angle": angle,
+        "projected_area": area,
+        "area_ratio": area_ratio,
+        "included_mass": included,
+        "apparent_mass": apparent,
+        "force": force,
+    }
+
+
 @dataclass
 class ForwardResult:
     """The force-time history of one case and its summary.
@@ -33,7 +48,9 @@ class ForwardResult:
     Attributes
     ----------
     history : pandas.DataFrame
-        Columns of :data:`HISTORY_COLUMNS` in SI: ``t`` [s], ``T`` [-],
+        Columns of :data:`HISTORY_COLUMNS` in SI (on the default grid T_0 and T = 1
+        appear twice, with the one-sided values where the force jumps): ``t`` [s],
+        ``T`` [-],
         ``velocity`` [m/s], ``trajectory_angle`` [rad], ``projected_area`` [m^2],
         ``area_ratio`` [-], ``included_mass`` and ``apparent_mass`` [kg],
         ``force`` [N].
@@ -92,7 +109,8 @@ class BatchResult:
     initial_phase_end : numpy.ndarray
         Shape ``(n,)``, as in :class:`ForwardResult`; NaN for failed cases.
     histories : dict of str to numpy.ndarray or None
-        Columns of :data:`HISTORY_COLUMNS`, each of shape ``(n, K)``.
+        Columns of :data:`HISTORY_COLUMNS` at the solver's nodes, each of shape
+        ``(n, K)``; T_0 and T = 1 appear twice (one-sided values), NaN pads.
     failures : dict of int to str
         Case index -> why its integration failed.
     options : ModelOptions

@@ -72,12 +72,16 @@ def nylon_lines(
     strain_at_strength: float = 0.3,
     damping_ratio: float = 0.15,
     initial_force: float | None = None,
+    design_force: float | None = None,
+    safety_factor: float = 2.0,
 ) -> ElasticLines:
     """Typical nylon suspension lines of a solid flat circular canopy.
 
     The lines are linear springs with the strain ``strain_at_strength`` at their
     rated strength (nylon cord stretches about 30 % before it breaks):
-    k = N S / (strain Ls), N lines of strength S. The damping is a fraction of the
+    k = N S / (strain Ls), N lines of strength S. As a designer would, the cord is
+    chosen strong enough for the expected opening force: N S >= ``safety_factor``
+    times ``design_force`` when one is given. The damping is a fraction of the
     critical damping of the load on the lines, c = 2 zeta sqrt(k m_l).
 
     Parameters
@@ -99,6 +103,10 @@ def nylon_lines(
         zeta. [-]
     initial_force : float, optional
         Force at T = 0. [N]
+    design_force : float, optional
+        Expected maximum force the lines must carry. [N]
+    safety_factor : float, optional
+        Rated strength of all lines over ``design_force``. [-]
 
     Returns
     -------
@@ -110,6 +118,8 @@ def nylon_lines(
     strength = line_strength
     if strength is None:
         strength = (550.0 if feet >= 10 else 100.0) * 4.4482216152605
+    if design_force is not None:
+        strength = max(strength, safety_factor * design_force / n)
     k = n * strength / (strain_at_strength * ls)
     c = 2 * damping_ratio * math.sqrt(k * suspended_mass)
     return ElasticLines(stiffness=k, damping=c, initial_force=initial_force)

@@ -25,6 +25,12 @@ __all__ = [
 ]
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp)`` on a temporary path beside ``path``, then rename it.
 
@@ -52,6 +58,7 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     tmp = Path(tmp_name)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -122,6 +129,7 @@ def write_files(folder: Path, files: dict[str, Callable[[Path], None]]) -> list[
         folder.mkdir(exist_ok=True)
         written = []
         for name in files:
+            os.chmod(stage / name, 0o666 & ~_umask())
             os.replace(stage / name, folder / name)
             written.append(folder / name)
         return written

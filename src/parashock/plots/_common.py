@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from parashock.units import IMPERIAL, SI, from_si  # noqa: E402
 
-__all__ = ["plt", "unit_of", "scaled", "save"]
+__all__ = ["plt", "unit_of", "scaled", "save", "finish"]
 
 
 def unit_of(kind: str, units: str) -> str:
@@ -33,3 +33,11 @@ def save(fig, path) -> None:
     suffix = path.suffix.lstrip(".") or "png"
     atomic_write(path, lambda tmp: fig.savefig(tmp, format=suffix, dpi=120))
     plt.close(fig)
+
+
+def finish(fig, path=None):
+    """Lay a figure out, write it when ``path`` is given, and return it."""
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from parashock.plots._common import plt, save, scaled, unit_of
+from parashock.plots._common import finish, plt, scaled, unit_of
 
 __all__ = ["plot_extraction"]
 
@@ -70,7 +70,4 @@ def plot_extraction(result, path=None, units: str = "imperial"):
     ax.legend(loc="best", fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    if path is not None:
-        save(fig, path)
-    return fig
+    return finish(fig, path)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from parashock.plots._common import plt, save, scaled, unit_of
+from parashock.plots._common import finish, plt, scaled, unit_of
 
 __all__ = ["plot_history", "plot_force_comparison"]
 
@@ -45,10 +45,7 @@ def plot_history(result, path=None, units: str = "imperial", title: str | None =
         or f"F_max = {f_max:.4g} {unit} at t = {result.peak_time:.3g} s, "
         f"t_f = {result.filling_time:.3g} s"
     )
-    fig.tight_layout()
-    if path is not None:
-        save(fig, path)
-    return fig
+    return finish(fig, path)
 
 
 def plot_force_comparison(record, results: dict, path=None, units: str = "imperial"):
@@ -88,7 +85,4 @@ def plot_force_comparison(record, results: dict, path=None, units: str = "imperi
     ax.set_ylabel(f"force [{unit_of('force', units)}]")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        save(fig, path)
-    return fig
+    return finish(fig, path)

@@ -1,0 +1,477 @@
+"""Averaging many tests into near-unique area and inflow functions (paper Section V).
+
+Every test's own pair a(T), phi(T) (from :func:`parashock.extraction.extract`) is put
+on one grid of T, and one pair is derived from them:
+
+- ``mean`` and ``median``: pointwise, with the spread of the tests (std, min, max);
+- ``select``: the paper's way: among the tests' own pairs and the mean pair, the one
+  whose forward predictions give the least RMS deviation of F_max over all tests;
+- ``fit``: beyond the paper: the functions the forward mode uses fitted to the force
+  histories (and peaks) of all tests with the batch forward solver, regularised
+  (smoothness, and closeness to the mean), starting from the mean. Continuity mode
+  uses phi(T) alone: it is fitted as a positive spline. Prescribed-area mode uses
+  a(T) in full, fitted as a smooth monotone spline, and phi(T) only through each
+  test's filling time: phi keeps the mean's shape with a fitted level.
+
+Each method returns a :class:`DerivedFunctions` with the pair, the spread of the
+tests and the provenance.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy.interpolate import BSpline
+from scipy.optimize import least_squares, lsq_linear
+
+from parashock.exceptions import FitError, ParashockError
+from parashock.extraction import DEFAULT_GRID, ExtractionResult
+from parashock.forward.batch import solve_batch
+from parashock.functions import InputFunctions
+from parashock.options import ModelOptions
+
+__all__ = [
+    "METHODS",
+    "DerivedFunctions",
+    "derive",
+    "spread",
+    "force_misfit",
+    "ForceTargets",
+]
+
+METHODS = ("mean", "median", "select", "fit")
+
+
+@dataclass
+class DerivedFunctions:
+    """A derived pair of input functions and how it was obtained.
+
+    Attributes
+    ----------
+    functions : InputFunctions
+        The pair, with the tests' spread as extra columns (``area_ratio_std``,
+        ``inflow_ratio_std``, ``*_min``, ``*_max``) and the provenance as metadata.
+    method : str
+        ``mean``, ``median``, ``select`` or ``fit``.
+    mode : str
+        Forward mode used by ``select`` and ``fit``.
+    tests : list of str
+        The test ids the pair was derived from.
+    details : dict
+        Method-specific results (``select``: every candidate's RMS deviation;
+        ``fit``: the optimiser's result and the misfit before and after).
+    """
+
+    functions: InputFunctions
+    method: str
+    mode: str
+    tests: list[str]
+    details: dict = field(default_factory=dict)
+
+
+def _stack(extractions: Sequence[ExtractionResult], grid):
+    area = np.array([e.functions().area(grid) for e in extractions])
+    inflow = np.array([e.functions().inflow(grid) for e in extractions])
+    return area, inflow
+
+
+def spread(extractions: Sequence[ExtractionResult], grid=None) -> pd.DataFrame:
+    """The tests' spread on the grid: std, min and max of a(T) and phi(T)."""
+    grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
+    area, inflow = _stack(extractions, grid)
+    out = {}
+    for name, values in (("area_ratio", area), ("inflow_ratio", inflow)):
+        out[f"{name}_std"] = values.std(axis=0, ddof=1) if len(values) > 1 else 0 * grid
+        out[f"{name}_min"] = values.min(axis=0)
+        out[f"{name}_max"] = values.max(axis=0)
+    out["tests"] = np.full(grid.size, float(len(extractions)))
+    return pd.DataFrame(out)
+
+
+def _pair(grid, area, inflow, extra, metadata) -> InputFunctions:
+    area = np.array(area, dtype=float)
+    area[-1] = 1.0
+    return InputFunctions(grid, area, inflow, extra=extra, metadata=metadata)
+
+
+# --------------------------------------------------------------- force targets
+
+
+@dataclass
+class ForceTargets:
+    """Measured force histories of the tests, on fixed comparison times.
+
+    Attributes
+    ----------
+    conditions : list of Conditions
+        The tests' conditions, without their filling time (t_f is predicted).
+    times : numpy.ndarray
+        Comparison times per test, shape (n, m): 0 to 1.4 t_f (measured). [s]
+    force : numpy.ndarray
+        Measured force at those times (mean of the samples in each bin). [N]
+    max_force : numpy.ndarray
+        Measured F_max per test. [N]
+    """
+
+    test_ids: list[str]
+    conditions: list
+    times: np.ndarray
+    force: np.ndarray
+    max_force: np.ndarray
+
+    @classmethod
+    def from_records(cls, records, points: int = 60, span: float = 1.4) -> ForceTargets:
+        """Bin each record's force onto ``points`` times from 0 to ``span`` t_f."""
+        times, forces, peaks, conditions, ids = [], [], [], [], []
+        for record in records:
+            t, f = record.force_trace()
+            tf = record.conditions.filling_time
+            edges = np.linspace(0, min(span * tf, t[-1]), points + 1)
+            which = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, points - 1)
+            inside = t <= edges[-1]
+            sums = np.bincount(which[inside], f[inside], minlength=points)
+            counts = np.bincount(which[inside], minlength=points)
+            centres = 0.5 * (edges[:-1] + edges[1:])
+            with np.errstate(invalid="ignore"):
+                binned = sums / counts
+            binned = np.where(counts > 0, binned, np.interp(centres, t, f))
+            times.append(centres)
+            forces.append(binned)
+            peaks.append(record.max_force)
+            conditions.append(record.conditions.replace(filling_time=None))
+            ids.append(record.test_id)
+        return cls(ids, conditions, np.array(times), np.array(forces), np.array(peaks))
+
+
+def force_misfit(batch, targets: ForceTargets, index=None) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised force-history and F_max residuals of batch predictions.
+
+    Parameters
+    ----------
+    batch : BatchResult
+        Predictions (with histories) of the cases ``index`` of the targets.
+    targets : ForceTargets
+    index : array_like of int, optional
+        Target row of each batch case (default: one each, in order).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(history, peak)``: history residuals (F_pred - F_meas)/F_max,meas/sqrt(m),
+        shape (n, m), and F_max residuals F_max,pred/F_max,meas - 1, shape (n,).
+    """
+    n = len(batch)
+    index = np.arange(n) if index is None else np.asarray(index)
+    times = targets.times[index]
+    m = times.shape[1]
+    predicted = np.full_like(times, np.nan)
+    for i in range(n):
+        t = batch.histories["t"][i]
+        f = batch.histories["force"][i]
+        ok = np.isfinite(t) & np.isfinite(f)
+        if ok.any():  # failed cases stay NaN
+            predicted[i] = np.interp(times[i], t[ok], f[ok])
+    scale = targets.max_force[index][:, None]
+    history = (predicted - targets.force[index]) / scale / np.sqrt(m)
+    peak = batch.max_force / targets.max_force[index] - 1.0
+    return history, peak
+
+
+# ------------------------------------------------------------------ fit method
+
+
+class _Parametrisation:
+    """The functions a forward mode uses, as smooth positive functions of parameters.
+
+    ``continuity`` mode uses phi(T) alone: phi = exp(B-spline(parameters)).
+    ``prescribed_area`` mode uses a(T) in full and phi(T) only through the filling
+    time (the continuity integral): a(T) = A(T)/A(1), A a cubic B-spline whose
+    coefficients are a cumulative sum of exp(parameters), positive and
+    non-decreasing; phi keeps the mean's shape with a fitted level,
+    phi = phi_mean exp(c), which is what the integral determines (a free shape
+    would trade phi early against phi late without physical meaning).
+    """
+
+    def __init__(self, grid, intervals: int, fit_area: bool, mean_inflow):
+        self.grid = grid
+        inner = np.linspace(0, 1, intervals + 1)
+        self.knots = np.concatenate([[0.0] * 3, inner, [1.0] * 3])
+        self.n_coef = len(self.knots) - 4
+        self.basis = BSpline.design_matrix(grid, self.knots, 3).toarray()
+        self.fit_area = fit_area
+        self.mean_inflow = mean_inflow
+        self.n_params = self.n_coef + (1 if fit_area else 0)
+
+    def functions(self, params, area_fixed):
+        if not self.fit_area:
+            return area_fixed, np.exp(self.basis @ params)
+        coef = np.cumsum(np.exp(params[: self.n_coef]))
+        raw = self.basis @ coef
+        return raw / raw[-1], self.mean_inflow * np.exp(params[self.n_coef])
+
+    def initial(self, area, inflow):
+        """Parameters whose functions are closest to (area, inflow) in least squares."""
+        if not self.fit_area:
+            log_phi = np.log(np.maximum(inflow, 1e-3))
+            return np.linalg.lstsq(self.basis, log_phi, rcond=None)[0]
+        # the monotone least-squares fit of a: non-negative increments of the
+        # coefficients (bounded linear least squares), floored for their logarithm
+        cumulative = np.tril(np.ones((self.n_coef, self.n_coef)))
+        solution = lsq_linear(self.basis @ cumulative, area, bounds=(0.0, np.inf))
+        increments = np.maximum(solution.x, 1e-6 * area.max())
+        return np.concatenate([np.log(increments), [0.0]])
+
+    def roughness(self, params):
+        """Second differences of the spline parameters (smoothness penalty)."""
+        return np.diff(params[: self.n_coef], 2)
+
+
+def _fit(
+    extractions,
+    records,
+    grid,
+    mode,
+    options,
+    *,
+    intervals,
+    smoothness,
+    closeness,
+    max_iterations,
+    steps_per_interval,
+    progress,
+):
+    mean_area, mean_inflow = (v.mean(axis=0) for v in _stack(extractions, grid))
+    targets = ForceTargets.from_records(records)
+    n_tests = len(targets.conditions)
+    param = _Parametrisation(grid, intervals, mode == "prescribed_area", mean_inflow)
+    p0 = param.initial(mean_area, mean_inflow)
+    options = options.replace(mode=mode)
+    log_mean_inflow = np.log(np.maximum(mean_inflow, 1e-3))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=max_iterations, desc="fit", unit="it")
+
+    def pairs_of(params_list):
+        out = []
+        for p in params_list:
+            area, inflow = param.functions(p, mean_area)
+            area = np.maximum(area, 1e-6)
+            out.append(InputFunctions(grid, area, inflow))
+        return out
+
+    def model_residuals(params_list):
+        """Force residuals of many parameter vectors, in one batch."""
+        pairs = pairs_of(params_list)
+        functions = [f for f in pairs for _ in range(n_tests)]
+        conditions = targets.conditions * len(pairs)
+        batch = solve_batch(
+            functions,
+            conditions,
+            options,
+            errors="report",
+            steps_per_interval=steps_per_interval,
+        )
+        index = np.tile(np.arange(n_tests), len(pairs))
+        history, peak = force_misfit(batch, targets, index)
+        failed = ~np.isfinite(peak)
+        history[failed] = 1.0 / np.sqrt(history.shape[1])  # a failed case misses by F_max
+        peak[failed] = 1.0
+        res = np.concatenate(
+            [history.reshape(len(pairs), -1), peak.reshape(len(pairs), -1)], axis=1
+        )
+        return res
+
+    def penalties(p):
+        _, inflow = param.functions(p, mean_area)
+        near = closeness * (np.log(inflow) - log_mean_inflow) / np.sqrt(grid.size)
+        parts = [smoothness * param.roughness(p), near]
+        if param.fit_area:
+            area, _ = param.functions(p, mean_area)
+            # relative closeness: the small early areas matter as much as the large
+            parts.append(closeness * np.log(area / mean_area) / np.sqrt(grid.size))
+        return np.concatenate(parts)
+
+    def fun(p):
+        return np.concatenate([model_residuals([p])[0], penalties(p)])
+
+    def jac(p):
+        h = 1e-4
+        steps = [p] + [p + h * np.eye(p.size)[k] for k in range(p.size)]
+        res = model_residuals(steps)
+        base = np.concatenate([res[0], penalties(p)])
+        columns = []
+        for k in range(p.size):
+            shifted = np.concatenate([res[k + 1], penalties(steps[k + 1])])
+            columns.append((shifted - base) / h)
+        if bar is not None:
+            bar.update(1)
+        return np.array(columns).T
+
+    start = fun(p0)
+    try:
+        result = least_squares(
+            fun,
+            p0,
+            jac=jac,
+            method="trf",
+            max_nfev=max_iterations,
+            x_scale="jac",
+            xtol=1e-6,
+            ftol=1e-3,  # stop below 0.1 % of cost decrease per step
+        )
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise FitError(f"fit of the unique functions failed: {exc}") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    if not np.all(np.isfinite(result.x)):
+        raise FitError(f"fit of the unique functions failed: {result.message}")
+    area, inflow = param.functions(result.x, mean_area)
+    details = {
+        "cost_start": float(0.5 * np.sum(start**2)),
+        "cost_end": float(result.cost),
+        "evaluations": int(result.nfev),
+        "status": int(result.status),
+        "message": str(result.message),
+        "parameters": result.x.tolist(),
+        "smoothness": smoothness,
+        "closeness": closeness,
+        "intervals": intervals,
+    }
+    return area, inflow, details
+
+
+# -------------------------------------------------------------------- derive
+
+
+def derive(
+    extractions: Sequence[ExtractionResult],
+    method: str = "mean",
+    *,
+    mode: str = "prescribed_area",
+    records=None,
+    grid=None,
+    options: ModelOptions | None = None,
+    intervals: int = 7,
+    smoothness: float = 0.3,
+    closeness: float = 0.3,
+    max_iterations: int = 40,
+    steps_per_interval: int = 2,
+    progress: bool = False,
+) -> DerivedFunctions:
+    """Derive one pair of area and inflow functions from many tests (Section V).
+
+    Parameters
+    ----------
+    extractions : sequence of ExtractionResult
+        Every test's own functions.
+    method : {"mean", "median", "select", "fit"}, optional
+        How to derive the pair (see the module's description).
+    mode : {"prescribed_area", "continuity"}, optional
+        Forward mode of ``select`` and ``fit`` (their predictions take t_f from
+        continuity).
+    records : sequence of TestRecord, optional
+        Tests to predict for ``select`` and ``fit`` (default: the extracted
+        records).
+    grid : array_like, optional
+        Grid of T (default 0 to 1 by 0.01).
+    options : ModelOptions, optional
+        Model options of the forward solver.
+    intervals : int, optional
+        ``fit``: knot intervals of each fitted function.
+    smoothness, closeness : float, optional
+        ``fit``: weights of the roughness penalty and of the pull to the mean.
+    max_iterations : int, optional
+        ``fit``: most Jacobian evaluations.
+    steps_per_interval : int, optional
+        ``fit``: batch-solver steps per table interval while fitting.
+    progress : bool, optional
+        Progress bars.
+
+    Returns
+    -------
+    DerivedFunctions
+    """
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, found {method!r}")
+    extractions = list(extractions)
+    if not extractions:
+        raise ParashockError(
+            "expected at least one extracted test to derive functions from"
+        )
+    grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
+    options = options or ModelOptions()
+    records = list(records) if records is not None else [e.record for e in extractions]
+    tests = [e.test_id for e in extractions]
+    area, inflow = _stack(extractions, grid)
+    extra = spread(extractions, grid)
+    details: dict = {}
+    if method == "mean":
+        pair_area, pair_inflow = area.mean(axis=0), inflow.mean(axis=0)
+    elif method == "median":
+        pair_area, pair_inflow = np.median(area, axis=0), np.median(inflow, axis=0)
+    elif method == "select":
+        candidates = [(e.test_id, area[i], inflow[i]) for i, e in enumerate(extractions)]
+        candidates.append(("mean", area.mean(axis=0), inflow.mean(axis=0)))
+        rms = _score_candidates(
+            [(a, p) for _, a, p in candidates], grid, records, options.replace(mode=mode)
+        )
+        best = int(np.argmin(rms))
+        details = {
+            "selected": candidates[best][0],
+            "candidates": {
+                name: float(r) for (name, _, _), r in zip(candidates, rms, strict=True)
+            },
+        }
+        _, pair_area, pair_inflow = candidates[best]
+    else:
+        pair_area, pair_inflow, details = _fit(
+            extractions,
+            records,
+            grid,
+            mode,
+            options,
+            intervals=intervals,
+            smoothness=smoothness,
+            closeness=closeness,
+            max_iterations=max_iterations,
+            steps_per_interval=steps_per_interval,
+            progress=progress,
+        )
+    from parashock import __version__
+
+    metadata = {
+        "method": method,
+        "mode": mode,
+        "tests": ", ".join(tests),
+        "parashock_version": __version__,
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "options": (
+            f"cap={options.cap} apparent_mass={options.apparent_mass} "
+            f"initial_phase={options.initial_phase} T_0={options.initial_phase_end:g}"
+        ),
+    }
+    if method == "select":
+        metadata["selected"] = details["selected"]
+    pair = _pair(grid, pair_area, pair_inflow, extra, metadata)
+    return DerivedFunctions(pair, method, mode, tests, details)
+
+
+def _score_candidates(candidates, grid, records, options) -> np.ndarray:
+    """RMS F_max deviation of each candidate pair over the records (one batch)."""
+    peaks = np.array([r.max_force for r in records])
+    conditions = [r.conditions.replace(filling_time=None) for r in records]
+    pairs = [_pair(grid, a, p, pd.DataFrame(), {}) for a, p in candidates]
+    functions = [f for f in pairs for _ in conditions]
+    batch = solve_batch(
+        functions, conditions * len(pairs), options, errors="report", histories=False
+    )
+    deviation = batch.max_force.reshape(len(pairs), len(conditions)) / peaks - 1
+    deviation = np.where(np.isfinite(deviation), deviation, 1.0)  # a failed case: 100 %
+    return np.sqrt(np.mean(deviation**2, axis=1))

@@ -1,0 +1,54 @@
+"""Regenerate the shipped unique functions from a dataset (default: the reference one).
+
+    python -m parashock.data [DATASET] [--out DIR]
+
+Runs ``parashock derive DATASET --method fit --mode MODE`` for each forward mode and
+writes the tables into DIR (default: this package's data folder).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from parashock.data import SHIPPED_FUNCTIONS, SHIPPED_METHOD
+
+
+def main(argv=None) -> int:
+    """Derive every shipped table; return the exit status."""
+    from parashock.cli import main as cli
+
+    parser = argparse.ArgumentParser(prog="python -m parashock.data", description=__doc__)
+    parser.add_argument("dataset", nargs="?", default="datasets/usaf-synthetic")
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument(
+        "--mode",
+        choices=tuple(SHIPPED_FUNCTIONS),
+        default=None,
+        help="regenerate only this mode's table",
+    )
+    args = parser.parse_args(argv)
+    for mode, path in SHIPPED_FUNCTIONS.items():
+        if args.mode is not None and mode != args.mode:
+            continue
+        target = path if args.out is None else args.out / path.name
+        status = cli(
+            [
+                "derive",
+                args.dataset,
+                "--method",
+                SHIPPED_METHOD,
+                "--mode",
+                mode,
+                "--out",
+                str(target),
+            ]
+        )
+        if status:
+            return status
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

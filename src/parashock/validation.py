@@ -1,0 +1,340 @@
+"""Checking derived functions against every test with the forward solver (Table 1).
+
+For every test (records with histories and rows of test matrices alike), a pair of
+functions predicts the force history through the batch forward solver, in both
+forward modes side by side (``prescribed_area``, t_f from the continuity integral;
+and ``continuity``). Per test: F_max deviation in percent, (calc - meas)/meas, as in
+the paper's Table 1; the filling time; and, for records with histories, the peak
+time and the normalised RMS of the whole force history. Leave-one-test-out
+validation derives the pair from all other tests for each test in turn.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from parashock.forward.batch import solve_batch
+from parashock.functions import InputFunctions
+from parashock.options import MODES, ModelOptions
+from parashock.units import from_si
+
+__all__ = ["ValidationReport", "validate", "leave_one_out", "history_nrmse", "summary"]
+
+
+def history_nrmse(record, t_pred, f_pred) -> float:
+    """RMS of the force-history difference over the measured samples, / F_max measured.
+
+    The comparison runs over the measured samples within the predicted history's
+    time span.
+    """
+    t, f = record.force_trace()
+    ok = np.isfinite(t_pred)
+    t_pred, f_pred = np.asarray(t_pred)[ok], np.asarray(f_pred)[ok]
+    inside = t <= t_pred[-1]
+    diff = np.interp(t[inside], t_pred, f_pred) - f[inside]
+    return float(np.sqrt(np.mean(diff**2)) / np.max(f))
+
+
+@dataclass
+class ValidationReport:
+    """Per-test predictions of one pair of functions, in one or both modes.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per test, SI units. Measured columns: ``test_id``, ``kind``
+        (``record`` or ``matrix``), ``nominal_diameter``, ``suspended_weight``,
+        ``snatch_velocity``, ``max_force_measured``, ``filling_time_measured``,
+        ``peak_time_measured``; per mode ``<mode>:max_force_predicted``,
+        ``<mode>:deviation`` [%], ``<mode>:filling_time_predicted``,
+        ``<mode>:peak_time_predicted``, ``<mode>:history_nrmse``,
+        ``<mode>:failure``.
+    modes : tuple of str
+    functions : InputFunctions, dict or None
+        The pair, or one pair per mode (``None`` for a leave-one-out report, where
+        each test has its own pair).
+    label : str
+        What was validated (method, table...).
+    """
+
+    table: pd.DataFrame
+    modes: tuple[str, ...]
+    functions: InputFunctions | dict | None = None
+    label: str = ""
+    details: dict = field(default_factory=dict)
+
+    def summary(self) -> pd.DataFrame:
+        """RMS and worst F_max deviation per mode (percent), and tests counted."""
+        return summary(self.table, self.modes)
+
+    def to_frame(self, units: str = "imperial", primary: str | None = None) -> pd.DataFrame:
+        """The report as written by ``parashock validate``: FORMAT.md's columns first.
+
+        Parameters
+        ----------
+        units : {"imperial", "si"}, optional
+            Units of the quantities.
+        primary : str, optional
+            The mode of FORMAT.md's required columns (default: the first mode);
+            the other mode's columns follow with a ``<mode>_`` prefix.
+        """
+        from parashock.io.tables import unit_table
+
+        u = unit_table(units)
+        primary = primary or self.modes[0]
+        t = self.table
+
+        def q(column, kind):
+            return from_si(t[column].to_numpy(dtype=float), u[kind], kind)
+
+        out = pd.DataFrame({"test_id": t["test_id"]})
+        out[f"nominal_diameter [{u['length']}]"] = q("nominal_diameter", "length")
+        out[f"suspended_weight [{u['force']}]"] = q("suspended_weight", "force")
+        out[f"snatch_velocity [{u['velocity']}]"] = q("snatch_velocity", "velocity")
+        order = [primary] + [m for m in self.modes if m != primary]
+        for i, mode in enumerate(order):
+            prefix = "" if i == 0 else f"{mode}_"
+            if i == 0:
+                out[f"max_force_measured [{u['force']}]"] = q("max_force_measured", "force")
+            out[f"{prefix}max_force_predicted [{u['force']}]"] = q(
+                f"{mode}:max_force_predicted", "force"
+            )
+            out[f"{prefix}deviation [%]"] = t[f"{mode}:deviation"]
+            if i == 0:
+                out[f"filling_time_measured [{u['time']}]"] = t["filling_time_measured"]
+            out[f"{prefix}filling_time_predicted [{u['time']}]"] = t[
+                f"{mode}:filling_time_predicted"
+            ]
+            if i == 0:
+                out[f"peak_time_measured [{u['time']}]"] = t["peak_time_measured"]
+            out[f"{prefix}peak_time_predicted [{u['time']}]"] = t[
+                f"{mode}:peak_time_predicted"
+            ]
+            out[f"{prefix}history_nrmse"] = t[f"{mode}:history_nrmse"]
+        out["kind"] = t["kind"]
+        out["mode"] = primary
+        for mode in order:
+            failures = t[f"{mode}:failure"]
+            if failures.astype(bool).any():
+                out[f"{mode}_failure"] = failures
+        return out
+
+    def table1(self, units: str = "imperial") -> str:
+        """A text table in the manner of the paper's Table 1, with the summary."""
+        from parashock.io.tables import unit_table
+
+        u = unit_table(units)
+        t = self.table
+        d0 = from_si(t["nominal_diameter"].to_numpy(float), u["length"], "length")
+        w = from_si(t["suspended_weight"].to_numpy(float), u["force"], "force")
+        vs = from_si(t["snatch_velocity"].to_numpy(float), u["velocity"], "velocity")
+        header = (
+            f"{'test':26s} {'D0 [' + u['length'] + ']':>9s} {'W [' + u['force'] + ']':>9s} "
+            f"{'v_s [' + u['velocity'] + ']':>11s}"
+        )
+        for mode in self.modes:
+            header += f" {_short(mode) + ' dev. [%]':>16s}"
+        lines = [f"Calculated and measured maximum forces ({self.label})", header]
+        for i in range(len(t)):
+            row = f"{t['test_id'].iloc[i]:26s} {d0[i]:9.3g} {w[i]:9.4g} {vs[i]:11.4g}"
+            for mode in self.modes:
+                dev = t[f"{mode}:deviation"].iloc[i]
+                row += f" {dev:16.1f}" if np.isfinite(dev) else f" {'failed':>16s}"
+            lines.append(row)
+        lines.append("")
+        s = self.summary()
+        for mode in self.modes:
+            r = s.loc[mode]
+            lines.append(
+                f"{_short(mode):>12s}: RMS deviation {r['rms_deviation']:.1f} %, worst "
+                f"{r['worst_deviation']:+.1f} % ({r['worst_test']}), within +-20 %: "
+                f"{int(r['within_20'])} of {int(r['tests'])}, failed: {int(r['failed'])}"
+            )
+        return "\n".join(lines)
+
+
+def _short(mode: str) -> str:
+    return {"prescribed_area": "prescribed", "continuity": "continuity"}.get(mode, mode)
+
+
+def summary(table: pd.DataFrame, modes: Sequence[str]) -> pd.DataFrame:
+    """RMS and worst F_max deviation [%] per mode over the tests with a measured F_max."""
+    rows = {}
+    for mode in modes:
+        dev = table[f"{mode}:deviation"].to_numpy(dtype=float)
+        measured = np.isfinite(table["max_force_measured"].to_numpy(dtype=float))
+        ok = np.isfinite(dev) & measured
+        failed = int(np.sum(measured & ~np.isfinite(dev)))
+        if ok.any():
+            worst = int(np.argmax(np.where(ok, np.abs(dev), -1)))
+            rows[mode] = {
+                "rms_deviation": float(np.sqrt(np.mean(dev[ok] ** 2))),
+                "mean_deviation": float(np.mean(dev[ok])),
+                "worst_deviation": float(dev[worst]),
+                "worst_test": table["test_id"].iloc[worst],
+                "within_20": int(np.sum(np.abs(dev[ok]) <= 20)),
+                "tests": int(ok.sum()),
+                "failed": failed,
+                "history_nrmse_mean": float(
+                    np.nanmean(table[f"{mode}:history_nrmse"].to_numpy(dtype=float))
+                )
+                if np.isfinite(table[f"{mode}:history_nrmse"].to_numpy(dtype=float)).any()
+                else np.nan,
+            }
+        else:
+            rows[mode] = {
+                "rms_deviation": np.nan,
+                "mean_deviation": np.nan,
+                "worst_deviation": np.nan,
+                "worst_test": "",
+                "within_20": 0,
+                "tests": 0,
+                "failed": failed,
+                "history_nrmse_mean": np.nan,
+            }
+    return pd.DataFrame(rows).T
+
+
+def _measured_columns(tests) -> dict:
+    return {
+        "test_id": [r.test_id for r in tests],
+        "kind": ["record" if r.table is not None else "matrix" for r in tests],
+        "nominal_diameter": [r.conditions.nominal_diameter for r in tests],
+        "suspended_weight": [r.conditions.suspended_weight for r in tests],
+        "snatch_velocity": [r.conditions.snatch_velocity for r in tests],
+        "max_force_measured": [
+            np.nan if r.max_force is None else r.max_force for r in tests
+        ],
+        "filling_time_measured": [
+            np.nan if r.conditions.filling_time is None else r.conditions.filling_time
+            for r in tests
+        ],
+        "peak_time_measured": [
+            np.nan if r.peak_time is None else r.peak_time for r in tests
+        ],
+    }
+
+
+def _predict_columns(functions, tests, mode, options) -> dict:
+    """Batch predictions of ``tests`` (one pair, or one pair per test) in ``mode``."""
+    conditions = [r.conditions.replace(filling_time=None) for r in tests]
+    batch = solve_batch(functions, conditions, options.replace(mode=mode), errors="report")
+    measured = np.array([np.nan if r.max_force is None else r.max_force for r in tests])
+    nrmse = np.full(len(tests), np.nan)
+    for i, r in enumerate(tests):
+        if r.has_force and i not in batch.failures:
+            nrmse[i] = history_nrmse(
+                r, batch.histories["t"][i], batch.histories["force"][i]
+            )
+    peak_time = batch.peak_time.copy()
+    for i, r in enumerate(tests):
+        if not r.has_force:
+            peak_time[i] = np.nan
+    return {
+        f"{mode}:max_force_predicted": batch.max_force,
+        f"{mode}:deviation": 100 * (batch.max_force - measured) / measured,
+        f"{mode}:filling_time_predicted": batch.filling_time,
+        f"{mode}:peak_time_predicted": peak_time,
+        f"{mode}:history_nrmse": nrmse,
+        f"{mode}:failure": [batch.failures.get(i, "") for i in range(len(tests))],
+    }
+
+
+def validate(
+    functions: InputFunctions | dict,
+    tests: Sequence,
+    *,
+    modes: Sequence[str] = MODES,
+    options: ModelOptions | None = None,
+    label: str = "",
+) -> ValidationReport:
+    """Predict every test with one pair of functions, in each forward mode.
+
+    Parameters
+    ----------
+    functions : InputFunctions or dict
+        The pair to check, or one pair per mode (``{mode: InputFunctions}``).
+    tests : sequence of TestRecord
+        Records with histories and test-matrix rows (peak values only).
+    modes : sequence of str, optional
+        Forward modes, default both (``prescribed_area`` and ``continuity``).
+    options : ModelOptions, optional
+        Other model options.
+    label : str, optional
+        Name of the pair in printed tables.
+
+    Returns
+    -------
+    ValidationReport
+    """
+    options = options or ModelOptions()
+    tests = list(tests)
+    columns = _measured_columns(tests)
+    for mode in modes:
+        pair = functions[mode] if isinstance(functions, dict) else functions
+        columns.update(_predict_columns(pair, tests, mode, options))
+    return ValidationReport(pd.DataFrame(columns), tuple(modes), functions, label)
+
+
+def leave_one_out(
+    extractions,
+    method: str,
+    *,
+    modes: Sequence[str] = MODES,
+    options: ModelOptions | None = None,
+    progress: bool = False,
+    **derive_options,
+) -> ValidationReport:
+    """Leave-one-test-out validation: each test predicted by a pair derived without it.
+
+    For ``select`` and ``fit`` the pair is derived in each validation mode (their
+    derivation runs the forward solver in that mode); ``mean`` and ``median`` derive
+    one pair per test for both modes.
+
+    Parameters
+    ----------
+    extractions : sequence of ExtractionResult
+        Every test's own functions (the records are the tests predicted).
+    method : str
+        Averaging method (see :func:`parashock.averaging.derive`).
+    modes : sequence of str, optional
+        Forward modes of the predictions.
+    options : ModelOptions, optional
+        Model options.
+    progress : bool, optional
+        Show a progress bar over the tests.
+    **derive_options
+        Passed to :func:`~parashock.averaging.derive` (``fit`` settings...).
+
+    Returns
+    -------
+    ValidationReport
+    """
+    from parashock.averaging import derive
+
+    options = options or ModelOptions()
+    extractions = list(extractions)
+    tests = [e.record for e in extractions]
+    columns = _measured_columns(tests)
+    per_mode_modes = modes if method in ("select", "fit") else (modes[0],)
+    folds = range(len(extractions))
+    if progress:
+        from tqdm.auto import tqdm
+
+        folds = tqdm(folds, desc=f"leave-one-out {method}", unit="test")
+    pairs: dict[str, list] = {m: [] for m in per_mode_modes}
+    for k in folds:
+        others = extractions[:k] + extractions[k + 1 :]
+        for mode in per_mode_modes:
+            derived = derive(others, method, mode=mode, options=options, **derive_options)
+            pairs[mode].append(derived.functions)
+    for mode in modes:
+        source = pairs[mode] if mode in pairs else pairs[per_mode_modes[0]]
+        columns.update(_predict_columns(source, tests, mode, options))
+    return ValidationReport(
+        pd.DataFrame(columns), tuple(modes), None, f"{method}, leave-one-test-out"
+    )

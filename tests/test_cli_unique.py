@@ -1,0 +1,168 @@
+"""derive and validate on the command line, and the shipped unique functions."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import PREDICT_44
+
+from parashock.cli import main
+from parashock.data import SHIPPED_FUNCTIONS, shipped_functions_path
+from parashock.functions import read_functions
+
+DATASET = Path(__file__).resolve().parents[1] / "datasets" / "usaf-synthetic"
+SUBSET = [
+    "003ft-0.5lb-070fps-A",
+    "028ft-439lb-225fps-A",
+    "064ft-2200lb-205fps-A",
+    "100ft-5410lb-156fps-A",
+]
+
+
+@pytest.fixture
+def small(tmp_path):
+    folder = tmp_path / "set"
+    folder.mkdir()
+    for test_id in SUBSET:
+        shutil.copy(DATASET / f"{test_id}.csv", folder)
+    shutil.copy(DATASET / "peak-only.csv", folder)
+    return folder
+
+
+def test_derive_then_validate(small, tmp_path, capsys):
+    table = tmp_path / "f.csv"
+    assert (
+        main(
+            [
+                "derive",
+                str(small),
+                "--method",
+                "select",
+                "--mode",
+                "continuity",
+                "--out",
+                str(table),
+                "--figure",
+                str(tmp_path / "f.png"),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "selected:" in out and (tmp_path / "f.png").stat().st_size > 10_000
+    pair = read_functions(table)
+    assert pair.metadata["method"] == "select" and pair.metadata["mode"] == "continuity"
+    assert pair.metadata["tests"].split(", ") == SUBSET
+    report = tmp_path / "r.csv"
+    assert (
+        main(
+            [
+                "validate",
+                str(small),
+                "--functions",
+                str(table),
+                "--mode",
+                "both",
+                "--out",
+                str(report),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "Calculated and measured maximum forces" in text and "RMS deviation" in text
+    frame = pd.read_csv(report)
+    assert len(frame) == len(SUBSET) + 20  # records and the peak-only rows
+    assert {"deviation [%]", "continuity_deviation [%]", "history_nrmse"} <= set(
+        frame.columns
+    )
+    assert set(frame["kind"]) == {"record", "matrix"}
+
+
+def test_malformed_record_stops_or_is_skipped(small, tmp_path, capsys):
+    bad = small / "zz-bad.csv"
+    text = (small / f"{SUBSET[0]}.csv").read_text().replace("# test_id: ", "# test_id: X")
+    bad.write_text(text.replace("0.001,", "0.00x,", 1))
+    table, report = tmp_path / "f.csv", tmp_path / "r.csv"
+    assert main(["derive", str(small), "--out", str(table)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "zz-bad.csv" in err[0]
+    assert not table.exists()
+    assert main(["derive", str(small), "--out", str(table), "--skip-bad"]) == 0
+    assert "skipped" in capsys.readouterr().out and table.exists()
+    assert (
+        main(["validate", str(small), "--functions", str(table), "--out", str(report)]) == 2
+    )
+    assert not report.exists()
+    assert (
+        main(
+            [
+                "validate",
+                str(small),
+                "--functions",
+                str(table),
+                "--out",
+                str(report),
+                "--skip-bad",
+            ]
+        )
+        == 0
+    )
+    frame = pd.read_csv(report)
+    skipped = frame[frame["kind"] == "skipped"]
+    assert list(skipped["test_id"]) == ["zz-bad"] and "0.00x" in skipped["note"].iloc[0]
+
+
+def test_leave_one_out_on_the_command_line(small, tmp_path, capsys):
+    report = tmp_path / "loo.csv"
+    assert (
+        main(
+            [
+                "validate",
+                str(small),
+                "--loo",
+                "mean",
+                "--mode",
+                "continuity",
+                "--out",
+                str(report),
+            ]
+        )
+        == 0
+    )
+    assert "leave-one-test-out" in capsys.readouterr().out
+    assert len(pd.read_csv(report)) == len(SUBSET)
+
+
+def test_validate_and_predict_use_the_shipped_tables(small, tmp_path, capsys):
+    assert all(shipped_functions_path(m) is not None for m in SHIPPED_FUNCTIONS)
+    assert (
+        main(["validate", str(small), "--mode", "both", "--out", str(tmp_path / "r.csv")])
+        == 0
+    )
+    text = capsys.readouterr().out
+    for path in SHIPPED_FUNCTIONS.values():
+        assert path.name in text
+    assert main([*PREDICT_44, "--json"]) == 0
+    assert str(SHIPPED_FUNCTIONS["prescribed_area"]) in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("mode", list(SHIPPED_FUNCTIONS))
+def test_shipped_tables_regenerate(mode, tmp_path):
+    """The shipped table is what its documented command makes from the dataset."""
+    from parashock.data.__main__ import main as regenerate
+
+    shipped = read_functions(SHIPPED_FUNCTIONS[mode])
+    target = tmp_path / SHIPPED_FUNCTIONS[mode].name
+    assert regenerate([str(DATASET), "--out", str(tmp_path), "--mode", mode]) == 0
+    again = read_functions(target)
+    # the fit is deterministic; across platforms the optimiser's path may differ in
+    # the last digits only
+    np.testing.assert_allclose(again.area_ratio, shipped.area_ratio, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        again.inflow_ratio, shipped.inflow_ratio, rtol=1e-6, atol=1e-9
+    )
+    for key in ("method", "mode", "tests"):
+        assert again.metadata[key] == shipped.metadata[key]
