@@ -32,6 +32,7 @@ from parashock.forward.model import (
     Cases,
     continuity_rate,
     dynamics,
+    imposed_filling_times,
     initial_phase_end,
     mass_terms,
 )
@@ -589,32 +590,7 @@ def solve_batch(
         raise ValueError(f"errors: expected 'raise' or 'report', found {errors!r}")
     function_list, pair_of_case = _as_list(functions, n)
     stack = _Stack(function_list)
-    if filling_time is not None and options.mode == "continuity":
-        raise ConditionsError(
-            "continuity mode determines t_f itself; expected filling_time=None",
-            field="filling_time",
-        )
-    if isinstance(filling_time, str):
-        if filling_time != "measured":
-            raise ConditionsError(
-                f"expected None, 'measured' or numbers, found {filling_time!r}",
-                field="filling_time",
-            )
-        imposed = np.array(
-            [np.nan if c.filling_time is None else c.filling_time for c in conditions]
-        )
-        missing = np.flatnonzero(~np.isfinite(imposed))
-        if missing.size:
-            raise ConditionsError(
-                f"case {missing[0]}: expected a measured filling time, found none",
-                field="filling_time",
-            )
-    elif filling_time is not None:
-        imposed = np.broadcast_to(np.asarray(filling_time, dtype=float), (n,)).copy()
-        if not np.all(imposed > 0):
-            raise ConditionsError("expected filling times > 0 s", field="filling_time")
-    else:
-        imposed = None
+    imposed = imposed_filling_times(filling_time, conditions, options)
 
     keys = (
         "max_force",

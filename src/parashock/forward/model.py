@@ -43,6 +43,7 @@ __all__ = [
     "mass_terms",
     "continuity_rate",
     "initial_phase_end",
+    "imposed_filling_times",
     "MAX_INITIAL_PHASE_END",
 ]
 
@@ -331,3 +332,55 @@ def initial_phase_end(cases: Cases, filling_time) -> np.ndarray:
         return np.full(cases.n, options.initial_phase_end)
     t0 = cases.nominal_diameter / (2 * cases.snatch_velocity * np.asarray(filling_time))
     return np.minimum(t0, MAX_INITIAL_PHASE_END)
+
+
+def imposed_filling_times(filling_time, conditions, options: ModelOptions):
+    """The filling times a caller imposes, per case, or ``None`` for continuity's.
+
+    Parameters
+    ----------
+    filling_time : None, "measured" or float or array_like
+        ``None``: t_f from continuity. ``"measured"``: each case's own. Numbers:
+        imposed [s] (not in ``continuity`` mode, where t_f is the time Dp reaches
+        Dp_max).
+    conditions : sequence of Conditions
+        The cases.
+    options : ModelOptions
+        The model options (their mode).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Imposed t_f per case. [s]
+    """
+    if filling_time is None:
+        return None
+    if options.mode == "continuity":
+        raise ConditionsError(
+            "continuity mode determines t_f itself (the time Dp reaches Dp_max); "
+            "expected filling_time=None",
+            field="filling_time",
+        )
+    n = len(conditions)
+    if isinstance(filling_time, str):
+        if filling_time != "measured":
+            raise ConditionsError(
+                f"expected None, 'measured' or numbers, found {filling_time!r}",
+                field="filling_time",
+            )
+        imposed = np.array(
+            [np.nan if c.filling_time is None else c.filling_time for c in conditions]
+        )
+        missing = np.flatnonzero(~np.isfinite(imposed))
+        if missing.size:
+            raise ConditionsError(
+                f"case {missing[0]}: expected a measured filling time, found none",
+                field="filling_time",
+            )
+        return imposed
+    imposed = np.broadcast_to(np.asarray(filling_time, dtype=float), (n,)).copy()
+    if not np.all(imposed > 0):
+        raise ConditionsError(
+            f"expected filling times > 0 s, found {imposed.min():g} s", field="filling_time"
+        )
+    return imposed

@@ -28,6 +28,7 @@ from parashock.forward.model import (
     Cases,
     continuity_rate,
     dynamics,
+    imposed_filling_times,
     initial_phase_end,
 )
 from parashock.forward.peaks import segment_peaks
@@ -416,32 +417,9 @@ def solve(
             t_eval=t_eval,
         )
     case = _Case(functions, conditions, options, method, rtol, atol)
-    if filling_time is None:
+    imposed = imposed_filling_times(filling_time, [conditions], options)
+    if imposed is None:
         tf, iterations = case.solve_filling_time()
     else:
-        if case.continuity:
-            raise ConditionsError(
-                "continuity mode determines t_f itself (the time Dp reaches Dp_max); "
-                "expected filling_time=None",
-                field="filling_time",
-            )
-        if isinstance(filling_time, str):
-            if filling_time != "measured":
-                raise ConditionsError(
-                    f"expected None, 'measured' or a number, found {filling_time!r}",
-                    field="filling_time",
-                )
-            if conditions.filling_time is None:
-                raise ConditionsError(
-                    "expected a measured filling time in the conditions, found none",
-                    field="filling_time",
-                )
-            tf = conditions.filling_time
-        else:
-            tf = float(filling_time)
-            if not tf > 0:
-                raise ConditionsError(
-                    f"expected t_f > 0 s, found {tf}", field="filling_time"
-                )
-        iterations = 0
+        tf, iterations = float(imposed[0]), 0
     return case.run(tf, n_points, iterations, t_eval)
