@@ -66,3 +66,20 @@ def usaf44():
 @pytest.fixture(scope="session")
 def truth_pair():
     return _truth_pair()
+
+
+@pytest.fixture
+def stalling_case():
+    """Deployed straight up at 10 m/s: gravity and drag stop the load within a second."""
+    import math
+
+    from parashock.conditions import Conditions
+
+    return Conditions(
+        nominal_diameter=3.0,
+        suspended_mass=20.0,
+        snatch_velocity=10.0,
+        air_density=1.2,
+        trajectory_angle=math.pi,
+        trajectory="fixed",
+    )

@@ -89,17 +89,9 @@ def test_per_case_functions_and_imposed_filling_time(truth_pair, usaf44):
     np.testing.assert_array_equal(measured.filling_time, [0.93, 0.93])
 
 
-def test_failures_are_named_or_reported(truth_pair):
+def test_failures_are_named_or_reported(truth_pair, stalling_case):
     good = case(28, 439, 225, 1.02)
-    # deployed straight up at 10 m/s: the load stops before the canopy fills
-    bad = Conditions(
-        nominal_diameter=3.0,
-        suspended_mass=20.0,
-        snatch_velocity=10.0,
-        air_density=1.2,
-        trajectory_angle=math.pi,
-        trajectory="fixed",
-    )
+    bad = stalling_case  # the load stops before the canopy fills
     with pytest.raises(SolverError, match=r"case 1 \(D0 = 3 m"):
         solve_batch(truth_pair, [good, bad])
     result = solve_batch(truth_pair, [good, bad], errors="report", histories=False)

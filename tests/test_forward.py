@@ -209,18 +209,9 @@ def test_bad_conditions_are_named(field, value):
     assert info.value.field == field
 
 
-def test_failing_case_says_why(truth_pair):
-    # deployed straight up at 10 m/s: gravity and drag stop the load within a second
-    c = Conditions(
-        nominal_diameter=3.0,
-        suspended_mass=20.0,
-        snatch_velocity=10.0,
-        air_density=1.2,
-        trajectory_angle=math.pi,
-        trajectory="fixed",
-    )
+def test_failing_case_says_why(truth_pair, stalling_case):
     with pytest.raises(SolverError, match="velocity fell to zero") as info:
-        solve(truth_pair, c, filling_time=2.0)
+        solve(truth_pair, stalling_case, filling_time=2.0)
     assert "D0 = 3 m" in str(info.value)
 
 
