@@ -109,3 +109,12 @@ def test_bad_inputs(truth_pair, usaf44):
         solve_batch(
             truth_pair, [usaf44], ModelOptions(mode="continuity"), filling_time=[1.0]
         )
+
+
+def test_initial_diameter_outside_the_canopy_is_refused(truth_pair, usaf44):
+    # Dp_max = sqrt(0.420) D0 = 5.53 m for the 28 ft canopy: Dp(0) = 6 m cannot fill
+    options = ModelOptions(mode="continuity", initial_diameter=6.0)
+    with pytest.raises(ConditionsError, match=r"expected 0 < Dp\(0\) < Dp_max = 5.53"):
+        solve(truth_pair, usaf44, options)
+    with pytest.raises(ConditionsError, match=r"case 1: expected 0 < Dp\(0\)"):
+        solve_batch(truth_pair, [case(64, 2200, 205), usaf44], options)

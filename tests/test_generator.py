@@ -95,7 +95,7 @@ def test_calibration_against_published_facts(truth):
     assert cal["test44_count"] == 3
     assert cal["test44_filling_time_truth"] == pytest.approx(0.93, rel=0.10)
     assert cal["test44_filling_time_recorded"] == pytest.approx(0.93, rel=0.10)
-    # heavy loads: Knacke's n = 8 for solid flat circular canopies; here 11 % below it
+    # heavy loads: Knacke's n = 8 for solid flat circular canopies; here 12 % below it
     # (tied to test 44's t_f in this model, see the dataset README)
     assert cal["heavy_count"] == 4
     assert cal["heavy_filling_distance_truth"] == pytest.approx(8.0, rel=0.15)

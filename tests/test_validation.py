@@ -89,18 +89,21 @@ def test_table1_text(truth_pair, model_records):
 
 
 def test_leave_one_out_predicts_each_test_without_it(truth_pair, model_records):
+    from parashock.averaging import derive
     from parashock.extraction import extract
 
     extractions = [extract(r) for r in model_records]
     loo = leave_one_out(extractions, "mean", modes=("continuity",))
-    inside = validate(
-        __import__("parashock.averaging", fromlist=["derive"])
-        .derive(extractions)
-        .functions,
-        model_records,
-        modes=("continuity",),
-    )
-    a = loo.table["continuity:max_force_predicted"].to_numpy()
-    b = inside.table["continuity:max_force_predicted"].to_numpy()
-    assert np.all(a != b)  # every test's own pair left out changes its prediction
+    predicted = loo.table["continuity:max_force_predicted"].to_numpy()
+    inside = validate(derive(extractions).functions, model_records, modes=("continuity",))
+    # every test's own pair left out changes its prediction
+    assert np.all(predicted != inside.table["continuity:max_force_predicted"].to_numpy())
+    # and each row is the prediction of the pair derived from the other tests alone
+    # (solved in a batch of one instead of three: equal to round-off)
+    for k, record in enumerate(model_records):
+        others = derive(extractions[:k] + extractions[k + 1 :]).functions
+        alone = validate(others, [record], modes=("continuity",))
+        assert predicted[k] == pytest.approx(
+            alone.table["continuity:max_force_predicted"].iloc[0], rel=1e-9
+        )
     assert loo.label == "mean, leave-one-test-out"

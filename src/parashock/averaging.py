@@ -74,9 +74,19 @@ class DerivedFunctions:
 
 
 def _stack(extractions: Sequence[ExtractionResult], grid):
-    area = np.array([e.functions().area(grid) for e in extractions])
-    inflow = np.array([e.functions().inflow(grid) for e in extractions])
+    pairs = [e.functions() for e in extractions]
+    area = np.array([f.area(grid) for f in pairs])
+    inflow = np.array([f.inflow(grid) for f in pairs])
     return area, inflow
+
+
+def _solve_pairs(pairs, conditions, options, **kwargs):
+    """Every pair against every case, in one batch (pair-major order)."""
+    conditions = list(conditions)
+    functions = [f for f in pairs for _ in conditions]
+    return solve_batch(
+        functions, conditions * len(pairs), options, errors="report", **kwargs
+    )
 
 
 def spread(extractions: Sequence[ExtractionResult], grid=None) -> pd.DataFrame:
@@ -268,14 +278,8 @@ def _fit(
     def model_residuals(params_list):
         """Force residuals of many parameter vectors, in one batch."""
         pairs = pairs_of(params_list)
-        functions = [f for f in pairs for _ in range(n_tests)]
-        conditions = targets.conditions * len(pairs)
-        batch = solve_batch(
-            functions,
-            conditions,
-            options,
-            errors="report",
-            steps_per_interval=steps_per_interval,
+        batch = _solve_pairs(
+            pairs, targets.conditions, options, steps_per_interval=steps_per_interval
         )
         index = np.tile(np.arange(n_tests), len(pairs))
         history, peak = force_misfit(batch, targets, index)
@@ -297,17 +301,24 @@ def _fit(
             parts.append(closeness * np.log(area / mean_area) / np.sqrt(grid.size))
         return np.concatenate(parts)
 
+    last = {}  # the residuals of the latest point, which the Jacobian starts from
+
     def fun(p):
-        return np.concatenate([model_residuals([p])[0], penalties(p)])
+        last["point"] = p.copy()
+        last["value"] = np.concatenate([model_residuals([p])[0], penalties(p)])
+        return last["value"]
 
     def jac(p):
         h = 1e-4
-        steps = [p] + [p + h * np.eye(p.size)[k] for k in range(p.size)]
-        res = model_residuals(steps)
-        base = np.concatenate([res[0], penalties(p)])
+        steps = [p + h * np.eye(p.size)[k] for k in range(p.size)]
+        if "point" in last and np.array_equal(last["point"], p):
+            base, res = last["value"], model_residuals(steps)
+        else:
+            res = model_residuals([p, *steps])
+            base, res = np.concatenate([res[0], penalties(p)]), res[1:]
         columns = []
         for k in range(p.size):
-            shifted = np.concatenate([res[k + 1], penalties(steps[k + 1])])
+            shifted = np.concatenate([res[k], penalties(steps[k])])
             columns.append((shifted - base) / h)
         if bar is not None:
             bar.update(1)
@@ -468,10 +479,7 @@ def _score_candidates(candidates, grid, records, options) -> np.ndarray:
     peaks = np.array([r.max_force for r in records])
     conditions = [r.conditions.replace(filling_time=None) for r in records]
     pairs = [_pair(grid, a, p, pd.DataFrame(), {}) for a, p in candidates]
-    functions = [f for f in pairs for _ in conditions]
-    batch = solve_batch(
-        functions, conditions * len(pairs), options, errors="report", histories=False
-    )
+    batch = _solve_pairs(pairs, conditions, options, histories=False)
     deviation = batch.max_force.reshape(len(pairs), len(conditions)) / peaks - 1
     deviation = np.where(np.isfinite(deviation), deviation, 1.0)  # a failed case: 100 %
     return np.sqrt(np.mean(deviation**2, axis=1))

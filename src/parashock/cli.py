@@ -124,6 +124,12 @@ def _check_outputs(outputs, inputs):
     check_not_input([Path(o) for o in outputs if o], files)
 
 
+def _print_skipped(skipped) -> None:
+    """One line per file or record that was skipped (``--skip-bad``), with why."""
+    for source, why in skipped:
+        print(f"skipped {source}: {' '.join(why.split())}")
+
+
 def _progress(iterable, total, desc):
     from tqdm.auto import tqdm
 
@@ -279,8 +285,7 @@ def _run_extract(args) -> int:
         print(
             f"left out {peak_only} test-matrix rows (peak values only, nothing to extract)"
         )
-    for source, why in skipped:
-        print(f"skipped {source}: {' '.join(why.split())}")
+    _print_skipped(skipped)
     return 0
 
 
@@ -335,8 +340,7 @@ def _run_derive(args) -> int:
         d = derived.details
         line += f" (misfit {d['cost_start']:.4g} -> {d['cost_end']:.4g})"
     print(line)
-    for source, why in list(dataset.skipped) + skipped:
-        print(f"skipped {source}: {' '.join(why.split())}")
+    _print_skipped(list(dataset.skipped) + skipped)
     return 0
 
 
@@ -436,8 +440,7 @@ def _run_validate(args) -> int:
     if args.figures:
         _validation_figures(args, dataset, report, functions, options)
     print(report.table1(args.units))
-    for source, why in skipped:
-        print(f"skipped {source}: {' '.join(why.split())}")
+    _print_skipped(skipped)
     return 0
 
 

@@ -254,7 +254,7 @@ def extract(
     def pipeline(T, v):
         a = area(T)
         a_pos = np.maximum(a, 0.0)
-        dp = geometry.max_projected_diameter * np.sqrt(a_pos)
+        dp = geometry.projected_diameter(a_pos)
         try:
             d, s_in, volume, dvolume = geometry.evaluate(dp)
         except GeometryDomainError as exc:

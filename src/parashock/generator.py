@@ -32,8 +32,10 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
+from parashock.conditions import DEFAULT_DRAG_COEFFICIENT
+from parashock.forward.model import knacke_filling_time
 from parashock.io.records import TestRecord, make_record
-from parashock.units import IMPERIAL, SI, STANDARD_GRAVITY, from_si
+from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY, from_si, unit_table
 
 __all__ = [
     "TRUTH",
@@ -54,7 +56,7 @@ __all__ = [
     "record_from_result",
 ]
 
-FT, LBF = 0.3048, 4.4482216152605
+FT, LBF = FOOT, POUND_FORCE
 DEFAULT_SEED = 2026
 
 
@@ -276,7 +278,7 @@ def draw(
         inflow_exponent=truth.inflow_exponent
         * (1 + _clipped(rng, truth.spread_inflow_exponent)),
         inflow_level=_clipped(rng, truth.spread_inflow_level),
-        drag_coefficient=1.786 * (1 + _clipped(rng, truth.spread_drag)),
+        drag_coefficient=DEFAULT_DRAG_COEFFICIENT * (1 + _clipped(rng, truth.spread_drag)),
         initial_area_ratio=truth.initial_area_ratio
         * math.exp(_clipped(rng, truth.spread_initial_area)),
         snatch_fraction=float(rng.uniform(*truth.snatch_fraction)),
@@ -293,25 +295,20 @@ def draw(
         seed=[seed, index],
     )
     if clean:
+        estimated_tf = knacke_filling_time(plan.diameter_ft, plan.velocity_fps)  # [s]
         d = replace(
             d,
             inflow_end=truth.inflow_end,
             inflow_exponent=truth.inflow_exponent,
             inflow_level=0.0,
-            drag_coefficient=1.786,
+            drag_coefficient=DEFAULT_DRAG_COEFFICIENT,
             initial_area_ratio=truth.initial_area_ratio,
             force_noise=0.0,
             area_noise=0.0,
             filling_time_error=0.0,
             # film at the top of the realistic range; the load cell fast enough to
             # resolve the sharp end of a fill: 6000 samples per estimated t_f (8 D0/v_s)
-            force_rate=float(
-                np.clip(
-                    round(6000 * plan.velocity_fps / (8 * plan.diameter_ft), -3),
-                    2000,
-                    20000,
-                )
-            ),
+            force_rate=float(np.clip(round(6000 / estimated_tf, -3), 2000, 20000)),
             film_rate=64.0,
             film_phase=0.0,  # the film, like the load cell, starts at t = 0
         )
@@ -676,8 +673,7 @@ def calibration(truth_doc: dict) -> dict:
 
 
 def _q(value_si: float, kind: str, units: str) -> str:
-    table = IMPERIAL if units == "imperial" else SI
-    unit = table[kind]
+    unit = unit_table(units)[kind]
     return f"{float(from_si(value_si, unit, kind))!r} {unit}".strip()
 
 
@@ -715,8 +711,6 @@ def record_header(
         header["suspension_line_length"] = _q(c.suspension_line_length, "length", units)
     header["suspended_weight"] = _q(c.suspended_weight, "force", units)
     if c.parachute_mass:
-        from parashock.units import STANDARD_GRAVITY
-
         header["parachute_weight"] = _q(c.parachute_mass * STANDARD_GRAVITY, "force", units)
     header["snatch_velocity"] = _q(c.snatch_velocity, "velocity", units)
     if c.altitude is not None:
@@ -731,7 +725,7 @@ def record_header(
         header["trajectory"] = c.trajectory
     if c.load_drag_area:
         header["load_drag_area"] = _q(c.load_drag_area, "area", units)
-    if c.drag_coefficient != 1.786:
+    if c.drag_coefficient != DEFAULT_DRAG_COEFFICIENT:
         header["drag_coefficient"] = repr(c.drag_coefficient)
     return header
 
@@ -770,7 +764,7 @@ def record_from_result(
     TestRecord
     """
     h = result.history
-    table = IMPERIAL if units == "imperial" else SI
+    table = unit_table(units)
     t = h["t"].to_numpy()
     force = from_si(h["force"].to_numpy(), table["force"], "force")
     area = from_si(h["projected_area"].to_numpy(), table["area"], "area").copy()

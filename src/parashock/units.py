@@ -27,6 +27,9 @@ __all__ = [
     "format_quantity",
     "IMPERIAL",
     "SI",
+    "unit_table",
+    "FOOT",
+    "POUND_FORCE",
 ]
 
 ureg = pint.UnitRegistry()
@@ -35,6 +38,12 @@ ureg.define("fpm = foot / minute")
 
 STANDARD_GRAVITY = 9.80665
 """Standard acceleration of gravity. [m/s^2]"""
+
+FOOT = 0.3048
+"""The international foot (exact). [m]"""
+
+POUND_FORCE = 4.4482216152605
+"""The pound-force, 0.45359237 kg times standard gravity (exact). [N]"""
 
 #: The dimension of each kind of quantity, as pint writes it, with its SI unit.
 DIMENSIONS: dict[str, tuple[str, str]] = {
@@ -75,6 +84,14 @@ SI = {
     "angle": "deg",
     "dimensionless": "",
 }
+
+
+def unit_table(units: str) -> dict[str, str]:
+    """The unit of each kind of quantity for ``units`` (``"imperial"`` or ``"si"``)."""
+    if units not in ("imperial", "si"):
+        raise ValueError(f"units: expected 'imperial' or 'si', found {units!r}")
+    return IMPERIAL if units == "imperial" else SI
+
 
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _POUND_MASS = {"lb", "lbs", "pound", "pounds", "lbm"}

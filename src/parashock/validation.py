@@ -164,39 +164,40 @@ def _short(mode: str) -> str:
 def summary(table: pd.DataFrame, modes: Sequence[str]) -> pd.DataFrame:
     """RMS and worst F_max deviation [%] per mode over the tests with a measured F_max."""
     rows = {}
+    measured = np.isfinite(table["max_force_measured"].to_numpy(dtype=float))
     for mode in modes:
         dev = table[f"{mode}:deviation"].to_numpy(dtype=float)
-        measured = np.isfinite(table["max_force_measured"].to_numpy(dtype=float))
+        nrmse = table[f"{mode}:history_nrmse"].to_numpy(dtype=float)
         ok = np.isfinite(dev) & measured
         failed = int(np.sum(measured & ~np.isfinite(dev)))
+        rows[mode] = {
+            "rms_deviation": np.nan,
+            "mean_deviation": np.nan,
+            "worst_deviation": np.nan,
+            "worst_test": "",
+            "within_20": 0,
+            "tests": 0,
+            "failed": failed,
+            "history_nrmse_mean": (
+                float(np.nanmean(nrmse)) if np.isfinite(nrmse).any() else np.nan
+            ),
+        }
         if ok.any():
             worst = int(np.argmax(np.where(ok, np.abs(dev), -1)))
-            rows[mode] = {
-                "rms_deviation": float(np.sqrt(np.mean(dev[ok] ** 2))),
-                "mean_deviation": float(np.mean(dev[ok])),
-                "worst_deviation": float(dev[worst]),
-                "worst_test": table["test_id"].iloc[worst],
-                "within_20": int(np.sum(np.abs(dev[ok]) <= 20)),
-                "tests": int(ok.sum()),
-                "failed": failed,
-                "history_nrmse_mean": float(
-                    np.nanmean(table[f"{mode}:history_nrmse"].to_numpy(dtype=float))
-                )
-                if np.isfinite(table[f"{mode}:history_nrmse"].to_numpy(dtype=float)).any()
-                else np.nan,
-            }
-        else:
-            rows[mode] = {
-                "rms_deviation": np.nan,
-                "mean_deviation": np.nan,
-                "worst_deviation": np.nan,
-                "worst_test": "",
-                "within_20": 0,
-                "tests": 0,
-                "failed": failed,
-                "history_nrmse_mean": np.nan,
-            }
+            rows[mode].update(
+                rms_deviation=float(np.sqrt(np.mean(dev[ok] ** 2))),
+                mean_deviation=float(np.mean(dev[ok])),
+                worst_deviation=float(dev[worst]),
+                worst_test=table["test_id"].iloc[worst],
+                within_20=int(np.sum(np.abs(dev[ok]) <= 20)),
+                tests=int(ok.sum()),
+            )
     return pd.DataFrame(rows).T
+
+
+def _optional(values) -> np.ndarray:
+    """Floats, NaN where a value is missing (``None``)."""
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
 
 
 def _measured_columns(tests) -> dict:
@@ -206,16 +207,9 @@ def _measured_columns(tests) -> dict:
         "nominal_diameter": [r.conditions.nominal_diameter for r in tests],
         "suspended_weight": [r.conditions.suspended_weight for r in tests],
         "snatch_velocity": [r.conditions.snatch_velocity for r in tests],
-        "max_force_measured": [
-            np.nan if r.max_force is None else r.max_force for r in tests
-        ],
-        "filling_time_measured": [
-            np.nan if r.conditions.filling_time is None else r.conditions.filling_time
-            for r in tests
-        ],
-        "peak_time_measured": [
-            np.nan if r.peak_time is None else r.peak_time for r in tests
-        ],
+        "max_force_measured": _optional(r.max_force for r in tests),
+        "filling_time_measured": _optional(r.conditions.filling_time for r in tests),
+        "peak_time_measured": _optional(r.peak_time for r in tests),
     }
 
 
@@ -223,22 +217,19 @@ def _predict_columns(functions, tests, mode, options) -> dict:
     """Batch predictions of ``tests`` (one pair, or one pair per test) in ``mode``."""
     conditions = [r.conditions.replace(filling_time=None) for r in tests]
     batch = solve_batch(functions, conditions, options.replace(mode=mode), errors="report")
-    measured = np.array([np.nan if r.max_force is None else r.max_force for r in tests])
+    measured = _optional(r.max_force for r in tests)
+    has_history = np.array([r.has_force for r in tests])
     nrmse = np.full(len(tests), np.nan)
     for i, r in enumerate(tests):
-        if r.has_force and i not in batch.failures:
+        if has_history[i] and i not in batch.failures:
             nrmse[i] = history_nrmse(
                 r, batch.histories["t"][i], batch.histories["force"][i]
             )
-    peak_time = batch.peak_time.copy()
-    for i, r in enumerate(tests):
-        if not r.has_force:
-            peak_time[i] = np.nan
     return {
         f"{mode}:max_force_predicted": batch.max_force,
         f"{mode}:deviation": 100 * (batch.max_force - measured) / measured,
         f"{mode}:filling_time_predicted": batch.filling_time,
-        f"{mode}:peak_time_predicted": peak_time,
+        f"{mode}:peak_time_predicted": np.where(has_history, batch.peak_time, np.nan),
         f"{mode}:history_nrmse": nrmse,
         f"{mode}:failure": [batch.failures.get(i, "") for i in range(len(tests))],
     }

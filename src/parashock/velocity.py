@@ -105,7 +105,7 @@ def impulse_velocity(
     cases = Cases.from_conditions([conditions], options)
     g = float(cases.gravity[0])
     t0 = float(initial_phase_end(cases, tf)[0])
-    m_sys = conditions.suspended_mass + conditions.parachute_mass
+    m_sys = float(cases.system_mass[0])
     q_load = 0.5 * conditions.air_density * conditions.load_drag_area
     free = conditions.trajectory == "free"
 

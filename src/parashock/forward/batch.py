@@ -30,10 +30,13 @@ from parashock.exceptions import ConditionsError, FunctionTableError, SolverErro
 from parashock.forward.model import (
     MAX_INITIAL_PHASE_END,
     Cases,
-    continuity_rate,
+    case_label,
+    continuity_area,
     dynamics,
+    filling_start,
     imposed_filling_times,
     initial_phase_end,
+    knacke_filling_time,
     mass_terms,
 )
 from parashock.forward.peaks import segment_peaks
@@ -107,29 +110,10 @@ class _Chunk:
         self.options = cases.options
         self.steps = steps
         self.continuity = self.options.mode == "continuity"
-        geometry = cases.geometry
-        self.dp_max = geometry.max_projected_diameter
+        self.dp_max = cases.geometry.max_projected_diameter
         h_knot = float(np.min(np.diff(stack.grid)))
         self.h = h_knot / steps
-        if self.continuity:
-            if self.options.initial_diameter is not None:
-                dp0 = np.full(cases.n, self.options.initial_diameter)
-            else:
-                dp0 = self.dp_max * np.sqrt(stack.a0[pair])
-            if np.any(dp0 <= 0) or np.any(dp0 >= self.dp_max):
-                k = int(np.flatnonzero((dp0 <= 0) | (dp0 >= self.dp_max))[0])
-                raise ConditionsError(
-                    f"case {k}: expected 0 < Dp(0) < Dp_max = {self.dp_max[k]:.6g} m, "
-                    f"found {dp0[k]:.6g} m",
-                    field="initial_diameter",
-                )
-            self.z0 = dp0
-        else:
-            geometry.check(self.dp_max * np.sqrt(stack.a_max[pair]))
-            v_full = geometry.volume(self.dp_max)
-            v_zero = geometry.volume(self.dp_max * np.sqrt(stack.a0[pair]))
-            self.volume_gain = v_full - v_zero
-            self.z0 = np.zeros(cases.n)
+        self.z0, self.volume_gain = filling_start(cases, stack.a0[pair], stack.a_max[pair])
 
     # ------------------------------------------------------------------ nodes
 
@@ -172,8 +156,7 @@ class _Chunk:
             (phi,) = self.stack.evaluate(T, pair, ("inflow",))
             return {"phi": phi}
         a, rate, phi = self.stack.evaluate(T, pair, ("area", "area_rate", "inflow"))
-        dp = cases.geometry.max_projected_diameter * np.sqrt(a)
-        inlet = cases.geometry.inlet_area(dp, check=False)
+        inlet = cases.geometry.inlet_area(cases.geometry.projected_diameter(a), check=False)
         TT = T if np.ndim(T) == 2 else T[:, None]
         masses = mass_terms(cases, TT, a, rate, kind != _INITIAL)
         return {"a": a, "rate": rate, "phi": phi, "inlet": inlet, "masses": masses}
@@ -186,11 +169,9 @@ class _Chunk:
             dyn = dynamics(cases, T, v, theta, one, 0.0 * one, tf, True, open_canopy=True)
             return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, 0.0 * one), dyn, one
         if self.continuity:
-            dp, rate = continuity_rate(cases, z, values["phi"], v, hold=True)
-            a = (dp / cases.geometry.max_projected_diameter) ** 2
-            a_rate = 2 * dp / cases.geometry.max_projected_diameter**2 * rate * tf
+            a, a_rate, dz = continuity_area(cases, z, values["phi"], v, tf)
             dyn = dynamics(cases, T, v, theta, a, a_rate, tf, kind != _INITIAL)
-            return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, tf * rate), dyn, a
+            return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dz), dyn, a
         a = values["a"]
         dyn = dynamics(
             cases, T, v, theta, a, values["rate"], tf, kind != _INITIAL, values["masses"]
@@ -288,7 +269,7 @@ class _Chunk:
         """t_f estimates: prescribed, dV / (v_s int S_in phi dT); continuity, 8 D0/v_s."""
         cases = self.cases.take(index)
         if self.continuity:
-            return 8.0 * cases.nominal_diameter / cases.snatch_velocity
+            return knacke_filling_time(cases.nominal_diameter, cases.snatch_velocity)
         nodes = self.nodes(0.0, 1.0)
         values = self.stage_values(_INFLATION, nodes, cases, self.pair[index])
         integrand = values["inlet"] * values["phi"]
@@ -477,20 +458,19 @@ class _Chunk:
         columns = {k: [] for k in ("T", "v", "theta", "Sp", "a", "mi", "ma", "F")}
         for _, nodes, states, _, dyn, a in derived:
             # every node, so T_0 and T = 1 appear twice: the force's one-sided values
-            cut = slice(None)
             nodes = np.where(_padding(nodes), np.nan, nodes)
-            columns["T"].append(nodes[:, cut])
-            columns["v"].append(states[0][:, cut])
-            columns["theta"].append(states[1][:, cut])
-            columns["Sp"].append(np.asarray(dyn.projected_area).T[:, cut])
-            columns["a"].append(np.broadcast_to(np.asarray(a).T, nodes.shape)[:, cut])
-            columns["mi"].append(
-                np.broadcast_to(np.asarray(dyn.included_mass).T, nodes.shape)[:, cut]
-            )
-            columns["ma"].append(
-                np.broadcast_to(np.asarray(dyn.apparent_mass).T, nodes.shape)[:, cut]
-            )
-            columns["F"].append(np.asarray(dyn.force).T[:, cut])
+
+            def per_node(values, nodes=nodes):
+                return np.broadcast_to(np.asarray(values).T, nodes.shape)
+
+            columns["T"].append(nodes)
+            columns["v"].append(states[0])
+            columns["theta"].append(states[1])
+            columns["Sp"].append(per_node(dyn.projected_area))
+            columns["a"].append(per_node(a))
+            columns["mi"].append(per_node(dyn.included_mass))
+            columns["ma"].append(per_node(dyn.apparent_mass))
+            columns["F"].append(per_node(dyn.force))
         c = {k: np.concatenate(v, axis=1) for k, v in columns.items()}
         return history_columns(
             c["T"],
@@ -639,11 +619,9 @@ def solve_batch(
                 all_histories.setdefault(key, []).append(value)
     if failures and errors == "raise":
         k = min(failures)
-        c = conditions[k]
         raise SolverError(
-            f"{len(failures)} of {n} cases failed; case {k} (D0 = "
-            f"{c.nominal_diameter:.4g} m, m_l = {c.suspended_mass:.4g} kg, v_s = "
-            f"{c.snatch_velocity:.4g} m/s): {failures[k]}"
+            f"{len(failures)} of {n} cases failed; case {k} "
+            f"({case_label(conditions[k])}): {failures[k]}"
         )
     hist_out = None
     if histories:

@@ -44,10 +44,54 @@ __all__ = [
     "continuity_rate",
     "initial_phase_end",
     "imposed_filling_times",
+    "measured_filling_times",
+    "continuity_area",
+    "filling_start",
+    "knacke_filling_time",
+    "case_label",
     "MAX_INITIAL_PHASE_END",
+    "KNACKE_FILLING_DISTANCE",
 ]
 
 MAX_INITIAL_PHASE_END = 0.95
+
+KNACKE_FILLING_DISTANCE = 8.0
+"""Knacke's filling distance n = t_f v_s / D0 of solid flat circular canopies. [-]"""
+
+
+def knacke_filling_time(nominal_diameter, snatch_velocity):
+    """A first estimate of the filling time, t_f = n D0 / v_s with Knacke's n = 8.
+
+    Parameters
+    ----------
+    nominal_diameter : float or array_like
+        D0. [m]
+    snatch_velocity : float or array_like
+        v_s. [m/s]
+
+    Returns
+    -------
+    float or numpy.ndarray
+        t_f. [s]
+    """
+    return KNACKE_FILLING_DISTANCE * np.asarray(nominal_diameter) / snatch_velocity
+
+
+def case_label(conditions: Conditions) -> str:
+    """``"D0 = 8.534 m, m_l = 199.1 kg, v_s = 68.58 m/s"``: a case named in messages."""
+    c = conditions
+    return (
+        f"D0 = {c.nominal_diameter:.4g} m, m_l = {c.suspended_mass:.4g} kg, "
+        f"v_s = {c.snatch_velocity:.4g} m/s"
+    )
+
+
+def measured_filling_times(conditions) -> np.ndarray:
+    """The cases' measured filling times, NaN where a case has none. [s]"""
+    return np.array(
+        [np.nan if c.filling_time is None else c.filling_time for c in conditions],
+        dtype=float,
+    )
 
 
 @dataclass
@@ -93,9 +137,6 @@ class Cases:
         geometry = CanopyGeometry(
             arr("nominal_diameter"), arr("line_length"), cap=options.cap
         )
-        measured = np.array(
-            [np.nan if c.filling_time is None else c.filling_time for c in conditions]
-        )
         return cls(
             n=len(conditions),
             suspended_mass=arr("suspended_mass"),
@@ -109,7 +150,7 @@ class Cases:
             free=np.array([c.trajectory == "free" for c in conditions]),
             gravity=np.full(len(conditions), STANDARD_GRAVITY if options.gravity else 0.0),
             geometry=geometry,
-            measured_filling_time=measured,
+            measured_filling_time=measured_filling_times(conditions),
             options=options,
         )
 
@@ -320,6 +361,82 @@ def continuity_rate(cases: Cases, diameter, inflow_ratio, v, hold: bool = False)
     return dp, rate
 
 
+def continuity_area(cases: Cases, diameter, inflow_ratio, v, filling_time):
+    """Area ratio and rates of a continuity-driven canopy (Eqs. 4, 6, 11).
+
+    The continuity rate is held at its Dp_max value beyond Dp_max (``hold``), as
+    while t_f is iterated: see :func:`continuity_rate`.
+
+    Parameters
+    ----------
+    cases : Cases
+        Per-case constants.
+    diameter : array_like
+        The state Dp. [m]
+    inflow_ratio : array_like
+        phi(T). [-]
+    v : array_like
+        Velocity driving the inflow (the system's, or the canopy's). [m/s]
+    filling_time : array_like
+        t_f. [s]
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(a [-], da/dT [-], dDp/dT [m])``.
+    """
+    dp_max = cases.geometry.max_projected_diameter
+    dp, rate = continuity_rate(cases, diameter, inflow_ratio, v, hold=True)
+    area_rate = 2 * dp / dp_max**2 * rate * filling_time
+    return (dp / dp_max) ** 2, area_rate, rate * filling_time
+
+
+def filling_start(cases: Cases, initial_area, max_area):
+    """The state the filling starts from, and the volume it must fill.
+
+    ``continuity``: the projected diameter Dp(0) (the option ``initial_diameter``,
+    or Dp_max sqrt(a(0))), which must lie in (0, Dp_max). ``prescribed_area``: the
+    continuity integral starts at 0; the area function must stay in the canopy
+    model's domain, and the volume gained is V(Dp_max) - V(Dp(0)).
+
+    Parameters
+    ----------
+    cases : Cases
+        Per-case constants.
+    initial_area : array_like
+        a(0) per case. [-]
+    max_area : array_like
+        Largest a(T) of the table per case. [-]
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(z0, volume_gain)``: Dp(0) [m] or zeros, and the volume [m^3] (``None``
+        in ``continuity`` mode).
+    """
+    geometry = cases.geometry
+    dp_max = geometry.max_projected_diameter
+    if cases.options.mode == "continuity":
+        if cases.options.initial_diameter is not None:
+            dp0 = np.full(cases.n, float(cases.options.initial_diameter))
+        else:
+            dp0 = geometry.projected_diameter(initial_area) * np.ones(cases.n)
+        outside = ~((dp0 > 0) & (dp0 < dp_max))
+        if np.any(outside):
+            k = int(np.flatnonzero(outside)[0])
+            which = f"case {k}: " if cases.n > 1 else ""
+            raise ConditionsError(
+                f"{which}expected 0 < Dp(0) < Dp_max = {dp_max[k]:.6g} m, found "
+                f"{dp0[k]:.6g} m",
+                field="initial_diameter",
+            )
+        return dp0, None
+    geometry.check(geometry.projected_diameter(max_area))
+    start = geometry.volume(geometry.projected_diameter(initial_area))
+    gain = geometry.volume(dp_max) - start
+    return np.zeros(cases.n), gain
+
+
 def initial_phase_end(cases: Cases, filling_time) -> np.ndarray:
     """T_0, the end of the initial phase: fixed, or D0 / (2 v_s t_f) (``transit``).
 
@@ -368,9 +485,7 @@ def imposed_filling_times(filling_time, conditions, options: ModelOptions):
                 f"expected None, 'measured' or numbers, found {filling_time!r}",
                 field="filling_time",
             )
-        imposed = np.array(
-            [np.nan if c.filling_time is None else c.filling_time for c in conditions]
-        )
+        imposed = measured_filling_times(conditions)
         missing = np.flatnonzero(~np.isfinite(imposed))
         if missing.size:
             raise ConditionsError(

@@ -14,8 +14,6 @@ from continuity (METHOD.md "Filling time from continuity"):
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
@@ -26,10 +24,13 @@ from parashock.exceptions import ConditionsError, SolverError
 from parashock.forward.model import (
     MAX_INITIAL_PHASE_END,
     Cases,
-    continuity_rate,
+    case_label,
+    continuity_area,
     dynamics,
+    filling_start,
     imposed_filling_times,
     initial_phase_end,
+    knacke_filling_time,
 )
 from parashock.forward.peaks import segment_peaks
 from parashock.forward.results import ForwardResult, history_columns
@@ -44,7 +45,8 @@ _INITIAL, _INFLATION, _OPEN = "initial", "inflation", "open"
 
 def filling_time_bracket_guess(conditions: Conditions) -> float:
     """A first guess of t_f: Knacke's filling distance n = 8, t_f = 8 D0 / v_s. [s]"""
-    return 8.0 * conditions.nominal_diameter / conditions.snatch_velocity
+    c = conditions
+    return float(knacke_filling_time(c.nominal_diameter, c.snatch_velocity))
 
 
 class _Case:
@@ -60,27 +62,16 @@ class _Case:
         self.continuity = options.mode == "continuity"
         geometry = self.cases.geometry
         self.dp_max = float(geometry.max_projected_diameter[0])
+        z0, gain = filling_start(
+            self.cases, float(functions.area(0.0)), float(np.max(functions.area_ratio))
+        )
+        self.z0 = float(z0[0])
         if self.continuity:
-            self.dp0 = (
-                options.initial_diameter
-                if options.initial_diameter is not None
-                else self.dp_max * math.sqrt(float(functions.area(0.0)))
-            )
-            if not 0 < self.dp0 < self.dp_max:
-                raise ConditionsError(
-                    f"expected 0 < Dp(0) < Dp_max = {self.dp_max:.6g} m, found "
-                    f"{self.dp0:.6g} m",
-                    field="initial_diameter",
-                )
-            z_scale = self.dp_max
+            self.z_scale = self.dp_max
         else:
-            a_max = float(np.max(functions.area_ratio))
-            geometry.check(self.dp_max * math.sqrt(a_max))
-            v_full = float(geometry.volume(self.dp_max)[0])
-            v_zero = float(geometry.volume(self.dp_max * math.sqrt(functions.area(0.0)))[0])
-            self.volume_gain = v_full - v_zero
-            z_scale = float(geometry.max_projected_area[0]) * conditions.snatch_velocity
-        self.z_scale = z_scale
+            self.volume_gain = float(gain[0])
+            v_s = conditions.snatch_velocity
+            self.z_scale = float(geometry.max_projected_area[0]) * v_s
         self.atol = atol * self.state_scales()
         self.nfev = 0
 
@@ -93,24 +84,23 @@ class _Case:
 
     # ------------------------------------------------------------------ physics
 
-    def state_terms(self, kind, T, y, tf):
-        """Area ratio, its T-rate, and dz/dT for a segment kind."""
-        v, z = y[0], y[2]
+    def state_terms(self, kind, T, v, z, tf):
+        """Area ratio, its T-rate, and dz/dT for a segment kind, driven by v."""
         f = self.functions
         if kind == _OPEN:
             one = np.ones_like(np.asarray(T, dtype=float))
             return one, 0.0 * one, 0.0 * one
         if self.continuity:
-            dp, rate = continuity_rate(self.cases, z, f.inflow(T), v, hold=True)
-            a = (dp / self.dp_max) ** 2
-            return a, 2 * dp / self.dp_max**2 * rate * tf, rate * tf
+            return continuity_area(self.cases, z, f.inflow(T), v, tf)
         a = f.area(T)
-        s_in = self.cases.geometry.inlet_area(self.dp_max * np.sqrt(a), check=False)
+        s_in = self.cases.geometry.inlet_area(
+            self.cases.geometry.projected_diameter(a), check=False
+        )
         return a, f.area_rate(T), s_in * f.inflow(T) * v
 
     def terms(self, kind, T, y, tf):
         """Dynamics, area ratio and dz/dT at (T, y)."""
-        a, rate, dz = self.state_terms(kind, T, y, tf)
+        a, rate, dz = self.state_terms(kind, T, y[0], y[2], tf)
         inflating, open_canopy = kind != _INITIAL, kind == _OPEN
         dyn = dynamics(
             self.cases, T, y[0], y[1], a, rate, tf, inflating, open_canopy=open_canopy
@@ -167,17 +157,11 @@ class _Case:
 
     @property
     def label(self) -> str:
-        c = self.conditions
-        return (
-            f"D0 = {c.nominal_diameter:.4g} m, m_l = {c.suspended_mass:.4g} kg, "
-            f"v_s = {c.snatch_velocity:.4g} m/s"
-        )
+        return case_label(self.conditions)
 
     def y0(self):
-        z0 = self.dp0 if self.continuity else 0.0
-        return np.array(
-            [self.conditions.snatch_velocity, self.conditions.trajectory_angle, z0]
-        )
+        c = self.conditions
+        return np.array([c.snatch_velocity, c.trajectory_angle, self.z0])
 
     # ---------------------------------------------------------- filling time
 

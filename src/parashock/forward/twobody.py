@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from parashock.exceptions import ConditionsError
-from parashock.forward.model import Dynamics, continuity_rate, mass_terms
+from parashock.forward.model import Dynamics, mass_terms
 from parashock.forward.reference import _INITIAL, _OPEN, _Case
-from parashock.units import STANDARD_GRAVITY
+from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY
 
 __all__ = ["ElasticLines", "solve_two_body", "nylon_lines"]
 
@@ -113,11 +113,11 @@ def nylon_lines(
     ElasticLines
     """
     ls = nominal_diameter if line_length is None else line_length
-    feet = nominal_diameter / 0.3048
+    feet = nominal_diameter / FOOT
     n = line_count if line_count is not None else max(8, round(feet))
     strength = line_strength
     if strength is None:
-        strength = (550.0 if feet >= 10 else 100.0) * 4.4482216152605
+        strength = (550.0 if feet >= 10 else 100.0) * POUND_FORCE
     if design_force is not None:
         strength = max(strength, safety_factor * design_force / n)
     k = n * strength / (strain_at_strength * ls)
@@ -161,14 +161,13 @@ class _TwoBodyCase(_Case):
             drag_l = q * c.load_drag_area
             m_l, m_p = c.suspended_mass, c.parachute_mass
             force = (m_l * drag_p - m_p * drag_l) / (m_l + m_p)
-        z0 = self.dp0 if self.continuity else 0.0
         return np.array(
             [
                 c.snatch_velocity,
                 c.snatch_velocity,
                 max(force, 0.0) / self.lines.stiffness,
                 c.trajectory_angle,
-                z0,
+                self.z0,
             ]
         )
 
@@ -177,20 +176,8 @@ class _TwoBodyCase(_Case):
         v_l, v_c, e, theta, z = y
         c = self.conditions
         cases = self.cases
-        f = self.functions
-        if kind == _OPEN:
-            one = np.ones_like(np.asarray(v_c, dtype=float))
-            a, rate, dz = one, 0.0 * one, 0.0 * one
-        elif self.continuity:
-            dp, dp_rate = continuity_rate(cases, z, f.inflow(T), v_c, hold=True)
-            a = (dp / self.dp_max) ** 2
-            rate = 2 * dp / self.dp_max**2 * dp_rate * tf
-            dz = dp_rate * tf
-        else:
-            a = f.area(T)
-            rate = f.area_rate(T)
-            inlet = cases.geometry.inlet_area(self.dp_max * np.sqrt(a), check=False)
-            dz = inlet * f.inflow(T) * v_c
+        # continuity is driven by the canopy's velocity
+        a, rate, dz = self.state_terms(kind, T, v_c, z, tf)
         inflating = kind != _INITIAL
         m_i, m_a, dm_dT = mass_terms(cases, T, a, rate, inflating, kind == _OPEN)
         g = float(cases.gravity[0])

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from parashock.forward.results import HISTORY_COLUMNS
-from parashock.units import IMPERIAL, SI, from_si
+from parashock.units import from_si, unit_table
 
 __all__ = [
     "format_extraction",
@@ -24,13 +24,6 @@ __all__ = [
     "quantity_text",
     "condition_lines",
 ]
-
-
-def unit_table(units: str) -> dict[str, str]:
-    """The unit of each kind of quantity for ``units`` (``"imperial"`` or ``"si"``)."""
-    if units not in ("imperial", "si"):
-        raise ValueError(f"units: expected 'imperial' or 'si', found {units!r}")
-    return IMPERIAL if units == "imperial" else SI
 
 
 def quantity_text(value_si: float, kind: str, units: str, digits: int = 8) -> str:

@@ -8,14 +8,14 @@ matplotlib.use("Agg")  # figures are written to files; no display is needed
 
 import matplotlib.pyplot as plt  # noqa: E402
 
-from parashock.units import IMPERIAL, SI, from_si  # noqa: E402
+from parashock.units import from_si, unit_table  # noqa: E402
 
 __all__ = ["plt", "unit_of", "scaled", "save", "finish"]
 
 
 def unit_of(kind: str, units: str) -> str:
     """The unit written for a kind of quantity in ``units`` (imperial or si)."""
-    return (IMPERIAL if units == "imperial" else SI)[kind]
+    return unit_table(units)[kind]
 
 
 def scaled(values, kind: str, units: str):

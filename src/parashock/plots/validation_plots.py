@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from parashock.plots._common import finish, plt
+from parashock.units import FOOT
 
 __all__ = ["plot_unique_functions", "plot_deviations"]
 
@@ -93,7 +94,7 @@ def plot_deviations(reports: dict, path=None):
             if mode not in report.modes:
                 continue
             t = report.table
-            d0 = t["nominal_diameter"].to_numpy(float) / 0.3048
+            d0 = t["nominal_diameter"].to_numpy(float) / FOOT
             dev = t[f"{mode}:deviation"].to_numpy(float)
             rms = np.sqrt(np.nanmean(dev**2))
             ax.semilogx(d0, dev, marker, mfc="none", label=f"{label} (RMS {rms:.1f} %)")
