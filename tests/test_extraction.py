@@ -108,26 +108,24 @@ def test_force_only_record_is_refused_by_the_inflow_step():
         extract(record)
 
 
-def test_area_samples_must_reach_the_filling_time():
-    t = np.linspace(0, 0.8, 300)
+def _ramp_record(end_time, **header):
+    """A force ramp with film every tenth sample, up to ``end_time`` [s]."""
+    t = np.linspace(0, end_time, 300)
     area = np.where(np.arange(300) % 10 == 0, 10 + 200 * t**2, np.nan)
-    record = make_record(
-        _header(),
+    return make_record(
+        _header(**header),
         {"time": ("s", t), "force": ("lbf", 1000 * t), "projected_area": ("ft^2", area)},
     )
+
+
+def test_area_samples_must_reach_the_filling_time():
     with pytest.raises(ExtractionError, match="up to T = 1"):
-        extract(record)
+        extract(_ramp_record(0.8))
 
 
 def test_filling_time_is_required():
-    t = np.linspace(0, 1.4, 300)
-    area = np.where(np.arange(300) % 10 == 0, 10 + 200 * t**2, np.nan)
-    record = make_record(
-        _header(filling_time=None),
-        {"time": ("s", t), "force": ("lbf", 1000 * t), "projected_area": ("ft^2", area)},
-    )
     with pytest.raises(ExtractionError, match="filling_time"):
-        extract(record)
+        extract(_ramp_record(1.4, filling_time=None))
 
 
 def test_matrix_row_is_refused(data_dir):

@@ -92,13 +92,20 @@ def _solve_pairs(pairs, conditions, options, **kwargs):
 def spread(extractions: Sequence[ExtractionResult], grid=None) -> pd.DataFrame:
     """The tests' spread on the grid: std, min and max of a(T) and phi(T)."""
     grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
-    area, inflow = _stack(extractions, grid)
+    return _spread(*_stack(extractions, grid))
+
+
+def _spread(area, inflow) -> pd.DataFrame:
+    """Std, min and max over the tests (rows) of a(T) and phi(T) on a grid."""
     out = {}
     for name, values in (("area_ratio", area), ("inflow_ratio", inflow)):
-        out[f"{name}_std"] = values.std(axis=0, ddof=1) if len(values) > 1 else 0 * grid
+        if len(values) > 1:
+            out[f"{name}_std"] = values.std(axis=0, ddof=1)
+        else:
+            out[f"{name}_std"] = np.zeros(values.shape[1])
         out[f"{name}_min"] = values.min(axis=0)
         out[f"{name}_max"] = values.max(axis=0)
-    out["tests"] = np.full(grid.size, float(len(extractions)))
+    out["tests"] = np.full(area.shape[1], float(len(area)))
     return pd.DataFrame(out)
 
 
@@ -241,7 +248,8 @@ class _Parametrisation:
 
 
 def _fit(
-    extractions,
+    mean_area,
+    mean_inflow,
     records,
     grid,
     mode,
@@ -254,7 +262,6 @@ def _fit(
     steps_per_interval,
     progress,
 ):
-    mean_area, mean_inflow = (v.mean(axis=0) for v in _stack(extractions, grid))
     targets = ForceTargets.from_records(records)
     n_tests = len(targets.conditions)
     param = _Parametrisation(grid, intervals, mode == "prescribed_area", mean_inflow)
@@ -421,15 +428,16 @@ def derive(
     records = list(records) if records is not None else [e.record for e in extractions]
     tests = [e.test_id for e in extractions]
     area, inflow = _stack(extractions, grid)
-    extra = spread(extractions, grid)
+    mean_area, mean_inflow = area.mean(axis=0), inflow.mean(axis=0)
+    extra = _spread(area, inflow)
     details: dict = {}
     if method == "mean":
-        pair_area, pair_inflow = area.mean(axis=0), inflow.mean(axis=0)
+        pair_area, pair_inflow = mean_area, mean_inflow
     elif method == "median":
         pair_area, pair_inflow = np.median(area, axis=0), np.median(inflow, axis=0)
     elif method == "select":
         candidates = [(e.test_id, area[i], inflow[i]) for i, e in enumerate(extractions)]
-        candidates.append(("mean", area.mean(axis=0), inflow.mean(axis=0)))
+        candidates.append(("mean", mean_area, mean_inflow))
         rms = _score_candidates(
             [(a, p) for _, a, p in candidates], grid, records, options.replace(mode=mode)
         )
@@ -443,7 +451,8 @@ def derive(
         _, pair_area, pair_inflow = candidates[best]
     else:
         pair_area, pair_inflow, details = _fit(
-            extractions,
+            mean_area,
+            mean_inflow,
             records,
             grid,
             mode,

@@ -197,15 +197,7 @@ class _Chunk:
             values = self.stage_values(kind, stage_t.T, cases, pair)
 
         def at(p):
-            if values is None:
-                return None
-            out = {}
-            for key, val in values.items():
-                if key == "masses":
-                    out[key] = tuple(m[p] for m in val)
-                else:
-                    out[key] = val[p]
-            return out
+            return _stage_row(values, p)
 
         def t_at(p):
             return stage_t[p] if shared else stage_t[:, p]
@@ -445,12 +437,7 @@ class _Chunk:
         ]
         cases = self.cases.take(idx)
         pair = self.pair[idx]
-        values = self.stage_values(kind, T[None, :], cases, pair)
-        if values is not None:
-            values = {
-                key: (tuple(m[0] for m in val) if key == "masses" else val[0])
-                for key, val in values.items()
-            }
+        values = _stage_row(self.stage_values(kind, T[None, :], cases, pair), 0)
         _, dyn, _ = self.derivatives(kind, T, y, tf[idx], values, cases)
         return dyn.force
 
@@ -483,6 +470,16 @@ class _Chunk:
             c["F"],
             tf[:, None],
         )
+
+
+def _stage_row(values, p):
+    """The stage inputs of :meth:`_Chunk.stage_values` at stage ``p`` (first axis)."""
+    if values is None:
+        return None
+    return {
+        key: tuple(m[p] for m in val) if key == "masses" else val[p]
+        for key, val in values.items()
+    }
 
 
 def _padding(nodes: np.ndarray) -> np.ndarray:

@@ -112,17 +112,15 @@ class _Case:
         dyn, a, _ = self.terms(kind, T, y, tf)
         return dyn, a
 
+    def rates(self, kind, T, y, tf):
+        """dy/dT at (T, y), one entry per state."""
+        dyn, _, dz = self.terms(kind, T, y, tf)
+        return tf * dyn.dv_dt, tf * dyn.dtheta_dt, dz
+
     def rhs(self, kind, tf):
         def fun(T, y):
             self.nfev += 1
-            dyn, _, dz = self.terms(kind, T, y, tf)
-            return np.array(
-                [
-                    float(tf * dyn.dv_dt[0]),
-                    float(tf * dyn.dtheta_dt[0]),
-                    float(np.ravel(dz)[0]),
-                ]
-            )
+            return np.array([float(np.ravel(r)[0]) for r in self.rates(kind, T, y, tf)])
 
         return fun
 

@@ -205,21 +205,9 @@ class _TwoBodyCase(_Case):
         dyn, _, a = self._terms(kind, T, y, tf)
         return dyn, a
 
-    def rhs(self, kind, tf):
-        def fun(T, y):
-            self.nfev += 1
-            _, (dvl, dvc, de, dth, dz), _ = self._terms(kind, T, y, tf)
-            return np.array(
-                [
-                    tf * float(np.ravel(dvl)[0]),
-                    tf * float(np.ravel(dvc)[0]),
-                    tf * float(np.ravel(de)[0]),
-                    tf * float(np.ravel(dth)[0]),
-                    float(np.ravel(dz)[0]),
-                ]
-            )
-
-        return fun
+    def rates(self, kind, T, y, tf):
+        _, (dvl, dvc, de, dth, dz), _ = self._terms(kind, T, y, tf)
+        return tf * dvl, tf * dvc, tf * de, tf * dth, dz
 
 
 def solve_two_body(
