@@ -5,8 +5,8 @@ import warnings
 import numpy as np
 import pytest
 
-from parashock.areafit import fit_area
 from parashock.exceptions import FitError, FitWarning
+from parashock.extraction.areafit import fit_area
 
 
 def truth(T):

@@ -12,7 +12,7 @@ import pytest
 
 from parashock.averaging import METHODS, ForceTargets, derive, spread
 from parashock.extraction import extract
-from parashock.generator import PLANS, TRUTH, Draw, generate_record, truth_inflow
+from parashock.synth.generator import PLANS, TRUTH, Draw, generate_record, truth_inflow
 from parashock.validation import validate
 
 CLEAN_IDS = [

@@ -7,9 +7,9 @@ import parashock as ps
 from parashock.exceptions import ExtractionError
 from parashock.extraction import EXTRACTION_COLUMNS, extract
 from parashock.forward.reference import solve
-from parashock.generator import record_from_result
 from parashock.io.records import make_record
 from parashock.options import ModelOptions
+from parashock.synth.generator import record_from_result
 
 T_B = 0.15
 

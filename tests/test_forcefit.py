@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from parashock.exceptions import FitError
-from parashock.forcefit import fit_force
+from parashock.extraction.forcefit import fit_force
 
 TRUE = np.polynomial.Polynomial([200.0, 1500.0, -4000.0, 9000.0, -5000.0, -1500.0])
 

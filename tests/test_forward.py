@@ -7,12 +7,12 @@ import pytest
 
 from parashock.conditions import Conditions
 from parashock.exceptions import ConditionsError, SolverError
+from parashock.extraction.inflow import inflow_ratio
 from parashock.forward.reference import solve
 from parashock.functions import InputFunctions
-from parashock.geometry import CanopyGeometry
-from parashock.inflow import inflow_ratio
-from parashock.masses import added_masses
 from parashock.options import ModelOptions
+from parashock.physics.geometry import CanopyGeometry
+from parashock.physics.masses import added_masses
 
 T = np.round(np.linspace(0, 1, 101), 12)
 NO_GRAVITY = ModelOptions(gravity=False)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import parashock as ps
-from parashock.generator import MATRIX_PLANS, PLANS, calibration, generate_dataset
+from parashock.synth.generator import MATRIX_PLANS, PLANS, calibration, generate_dataset
 
 DATASET = Path(__file__).resolve().parents[1] / "datasets" / "usaf-synthetic"
 

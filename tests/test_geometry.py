@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from parashock.exceptions import GeometryDomainError
-from parashock.geometry import (
+from parashock.physics.geometry import (
     ELLIPSOIDAL,
     HEMISPHERICAL,
     CanopyGeometry,

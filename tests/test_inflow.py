@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from parashock.inflow import blend_initial, inflow_ratio, inflow_velocity
+from parashock.extraction.inflow import blend_initial, inflow_ratio, inflow_velocity
 
 
 def test_eq12_is_eq11_over_the_velocity():

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from parashock.masses import added_masses, apparent_mass, included_mass
+from parashock.physics.masses import added_masses, apparent_mass, included_mass
 
 
 def test_full_inflation_values():

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from parashock.conditions import Conditions
-from parashock.forcefit import fit_force
+from parashock.extraction.forcefit import fit_force
+from parashock.extraction.velocity import impulse_velocity
 from parashock.options import ModelOptions
-from parashock.velocity import impulse_velocity
 
 F0, M, VS, TF = 5000.0, 100.0, 70.0, 0.8
 T = np.linspace(0, 1, 101)

@@ -2,9 +2,9 @@
 
 The data's way through the package, one module per stage:
 
-record (:mod:`parashock.io`) -> force fit (:mod:`~parashock.forcefit`) -> impulse
-velocity (:mod:`~parashock.velocity`, Eq. 7) -> canopy geometry
-(:mod:`~parashock.geometry`, Eqs. 8-10, 20-21) -> inflow (:mod:`~parashock.inflow`,
+record (:mod:`parashock.io`) -> force fit (:mod:`~parashock.extraction.forcefit`) -> impulse
+velocity (:mod:`~parashock.extraction.velocity`, Eq. 7) -> canopy geometry
+(:mod:`~parashock.physics.geometry`, Eqs. 8-10, 20-21) -> inflow (:mod:`~parashock.extraction.inflow`,
 Eqs. 11-12) -> averaging (:mod:`~parashock.averaging`) -> forward solver
 (:mod:`parashock.forward`, Eqs. 2-5, 13-14, 16-19) -> validation and prediction
 (:mod:`~parashock.validation`).
@@ -24,7 +24,6 @@ from parashock.forward.batch import solve_batch
 from parashock.forward.reference import solve
 from parashock.forward.twobody import ElasticLines, nylon_lines
 from parashock.functions import InputFunctions, read_functions, write_functions
-from parashock.geometry import CanopyGeometry
 from parashock.io import (
     Dataset,
     TestMatrix,
@@ -38,6 +37,7 @@ from parashock.io import (
     write_record,
 )
 from parashock.options import ModelOptions
+from parashock.physics.geometry import CanopyGeometry
 from parashock.validation import ValidationReport, leave_one_out, validate
 
 __all__ = [

@@ -50,9 +50,9 @@ def _add_units(parser):
 
 
 def _add_model_options(parser, modes=True):
-    from parashock.geometry import CAPS
-    from parashock.masses import APPARENT_MASS_MODELS
     from parashock.options import INITIAL_PHASE_RULES, MODES
+    from parashock.physics.geometry import CAPS
+    from parashock.physics.masses import APPARENT_MASS_MODELS
 
     group = parser.add_argument_group("model options")
     if modes:
@@ -170,7 +170,7 @@ register(
 
 
 def _degree(text: str):
-    from parashock.forcefit import DEGREE_CRITERIA
+    from parashock.extraction.forcefit import DEGREE_CRITERIA
 
     if text in DEGREE_CRITERIA:
         return text
@@ -628,7 +628,7 @@ def _configure_synth(p):
 
 
 def _run_synth(args) -> int:
-    from parashock.generator import DEFAULT_SEED, generate_dataset
+    from parashock.synth.generator import DEFAULT_SEED, generate_dataset
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():

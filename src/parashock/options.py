@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from parashock.geometry import CAPS
-from parashock.masses import APPARENT_MASS_MODELS
+from parashock.physics.geometry import CAPS
+from parashock.physics.masses import APPARENT_MASS_MODELS
 
 __all__ = ["ModelOptions", "MODES", "INITIAL_PHASE_RULES"]
 

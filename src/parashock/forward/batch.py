@@ -1,6 +1,6 @@
 """Batch forward solver: many cases at once, integrated with numpy arrays.
 
-The same equations as the reference solver (:mod:`parashock.forward.model`),
+The same equations as the reference solver (:mod:`parashock.physics.dynamics`),
 integrated by the classical fourth-order Runge-Kutta method with fixed steps in T,
 cases along one axis. The steps are aligned with the knots of the function table
 (``steps_per_interval`` steps per table interval) and with the segment boundaries
@@ -27,7 +27,11 @@ from scipy.interpolate import CubicSpline
 
 from parashock.conditions import Conditions
 from parashock.exceptions import ConditionsError, FunctionTableError, SolverError
-from parashock.forward.model import (
+from parashock.forward.peaks import segment_peaks
+from parashock.forward.results import BatchResult, history_columns
+from parashock.functions import InputFunctions
+from parashock.options import ModelOptions
+from parashock.physics.dynamics import (
     MAX_INITIAL_PHASE_END,
     Cases,
     case_label,
@@ -39,10 +43,6 @@ from parashock.forward.model import (
     knacke_filling_time,
     mass_terms,
 )
-from parashock.forward.peaks import segment_peaks
-from parashock.forward.results import BatchResult, history_columns
-from parashock.functions import InputFunctions
-from parashock.options import ModelOptions
 
 __all__ = ["solve_batch"]
 
@@ -113,7 +113,9 @@ class _Chunk:
         self.dp_max = cases.geometry.max_projected_diameter
         h_knot = float(np.min(np.diff(stack.grid)))
         self.h = h_knot / steps
-        self.z0, self.volume_gain = filling_start(cases, stack.a0[pair], stack.a_max[pair])
+        self.fill_start, self.volume_gain = filling_start(
+            cases, stack.a0[pair], stack.a_max[pair]
+        )
 
     # ------------------------------------------------------------------ nodes
 
@@ -158,26 +160,41 @@ class _Chunk:
         a, rate, phi = self.stack.evaluate(T, pair, ("area", "area_rate", "inflow"))
         inlet = cases.geometry.inlet_area(cases.geometry.projected_diameter(a), check=False)
         TT = T if np.ndim(T) == 2 else T[:, None]
-        masses = mass_terms(cases, TT, a, rate, kind != _INITIAL)
+        masses = mass_terms(cases, TT, a, rate, inflating=kind != _INITIAL)
         return {"a": a, "rate": rate, "phi": phi, "inlet": inlet, "masses": masses}
 
     def derivatives(self, kind, T, y, tf, values, cases):
-        """dy/dT for the states y = (v, theta, z) of the cases, and the dynamics."""
-        v, theta, z = y
+        """dy/dT for the states y = (v, theta, fill) of the cases, and the dynamics.
+
+        ``fill`` is Dp (``continuity``) or the inflow integral (``prescribed_area``).
+        """
+        v, theta, fill = y
         if kind == _OPEN:
             one = np.ones_like(v)
-            dyn = dynamics(cases, T, v, theta, one, 0.0 * one, tf, True, open_canopy=True)
+            dyn = dynamics(
+                cases, T, v, theta, one, 0.0 * one, tf, inflating=True, open_canopy=True
+            )
             return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, 0.0 * one), dyn, one
         if self.continuity:
-            a, a_rate, dz = continuity_area(cases, z, values["phi"], v, tf)
-            dyn = dynamics(cases, T, v, theta, a, a_rate, tf, kind != _INITIAL)
-            return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dz), dyn, a
+            # fill is the projected diameter Dp, driven by continuity
+            a, a_rate, dfill = continuity_area(cases, fill, values["phi"], v, tf)
+            dyn = dynamics(cases, T, v, theta, a, a_rate, tf, inflating=kind != _INITIAL)
+            return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dfill), dyn, a
+        # fill is the inflow integral of S_in phi v over T
         a = values["a"]
         dyn = dynamics(
-            cases, T, v, theta, a, values["rate"], tf, kind != _INITIAL, values["masses"]
+            cases,
+            T,
+            v,
+            theta,
+            a,
+            values["rate"],
+            tf,
+            inflating=kind != _INITIAL,
+            masses=values["masses"],
         )
-        dz = values["inlet"] * values["phi"] * v
-        return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dz), dyn, a
+        dfill = values["inlet"] * values["phi"] * v
+        return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dfill), dyn, a
 
     def integrate(self, kind, nodes, y0, tf, cases, pair, store):
         """RK4 over the nodes; returns node states (3, n, K) or the end state."""
@@ -239,7 +256,9 @@ class _Chunk:
         cases = self.cases.take(index)
         pair = self.pair[index]
         t0 = initial_phase_end(cases, tf)
-        y = np.array([cases.snatch_velocity, cases.trajectory_angle, self.z0[index]])
+        y = np.array(
+            [cases.snatch_velocity, cases.trajectory_angle, self.fill_start[index]]
+        )
         stalled = np.full(cases.n, np.inf)
         for kind, lo, hi in ((_INITIAL, 0.0, t0), (_INFLATION, t0, 1.0)):
             if np.all(np.asarray(hi) <= np.asarray(lo)):
@@ -285,7 +304,7 @@ class _Chunk:
         }
         # second point: a one-step model of the condition
         if self.continuity:
-            growth = np.log(self.dp_max / self.z0)
+            growth = np.log(self.dp_max / self.fill_start)
             x1 = x0 / (1.0 + np.log1p(np.maximum(r0, -0.9)) / growth)
         else:
             # the fixed point t_f = dV / int S_in phi v dT, exact if v did not depend on t_f
@@ -352,7 +371,7 @@ class _Chunk:
         cases = self.cases
         n = cases.n
         t0 = initial_phase_end(cases, tf)
-        y = np.array([cases.snatch_velocity, cases.trajectory_angle, self.z0])
+        y = np.array([cases.snatch_velocity, cases.trajectory_angle, self.fill_start])
         segments = []
         failures = {}
         stalled = np.full(n, np.inf)

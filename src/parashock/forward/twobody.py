@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from parashock.exceptions import ConditionsError
-from parashock.forward.model import Dynamics, mass_terms
-from parashock.forward.reference import _INITIAL, _OPEN, _Case
+from parashock.forward.segments import INITIAL, OPEN, SingleBodyCase
+from parashock.physics.dynamics import Dynamics, mass_terms
 from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY
 
 __all__ = ["ElasticLines", "solve_two_body", "nylon_lines"]
@@ -125,11 +125,11 @@ def nylon_lines(
     return ElasticLines(stiffness=k, damping=c, initial_force=initial_force)
 
 
-class _TwoBodyCase(_Case):
-    """One two-body case; states (v_l, v_c, e, theta, z)."""
+class _TwoBodyCase(SingleBodyCase):
+    """One two-body case; states (v_l, v_c, e, theta, fill)."""
 
-    z_index = 4
-    theta_index = 3
+    fill_index = 4
+    angle_index = 3
 
     def __init__(self, functions, conditions, lines, options, method, rtol, atol):
         if not conditions.parachute_mass > 0:
@@ -143,9 +143,11 @@ class _TwoBodyCase(_Case):
     def state_scales(self):
         c = self.conditions
         stretch = c.suspended_mass * STANDARD_GRAVITY / self.lines.stiffness
-        return np.array([c.snatch_velocity, c.snatch_velocity, stretch, 1.0, self.z_scale])
+        return np.array(
+            [c.snatch_velocity, c.snatch_velocity, stretch, 1.0, self.fill_scale]
+        )
 
-    def y0(self):
+    def initial_state(self):
         c = self.conditions
         if self.lines.initial_force is not None:
             force = self.lines.initial_force
@@ -167,19 +169,21 @@ class _TwoBodyCase(_Case):
                 c.snatch_velocity,
                 max(force, 0.0) / self.lines.stiffness,
                 c.trajectory_angle,
-                self.z0,
+                self.fill_start,
             ]
         )
 
-    def _terms(self, kind, T, y, tf):
+    def _two_body_terms(self, kind, T, y, tf):
         """Forces, masses and derivatives of the two bodies at (T, y)."""
-        v_l, v_c, e, theta, z = y
+        v_l, v_c, e, theta, fill = y
         c = self.conditions
         cases = self.cases
         # continuity is driven by the canopy's velocity
-        a, rate, dz = self.state_terms(kind, T, v_c, z, tf)
-        inflating = kind != _INITIAL
-        m_i, m_a, dm_dT = mass_terms(cases, T, a, rate, inflating, kind == _OPEN)
+        a, rate, dfill = self.canopy_terms(kind, T, v_c, fill, tf)
+        inflating = kind != INITIAL
+        m_i, m_a, dm_dT = mass_terms(
+            cases, T, a, rate, inflating=inflating, open_canopy=kind == OPEN
+        )
         g = float(cases.gravity[0])
         rho = c.air_density
         sp = a * float(cases.max_projected_area[0])
@@ -199,15 +203,15 @@ class _TwoBodyCase(_Case):
         else:
             dth = -(m_l + m_p) * g * sin_t / ((m_l + canopy_mass) * v_l)
         dyn = Dynamics(dvl, dth, force, m_i, m_a, sp, dm_dT / tf)
-        return dyn, (dvl, dvc, v_l - v_c, dth, dz), a
+        return dyn, (dvl, dvc, v_l - v_c, dth, dfill), a
 
     def evaluate(self, kind, T, y, tf):
-        dyn, _, a = self._terms(kind, T, y, tf)
+        dyn, _, a = self._two_body_terms(kind, T, y, tf)
         return dyn, a
 
     def rates(self, kind, T, y, tf):
-        _, (dvl, dvc, de, dth, dz), _ = self._terms(kind, T, y, tf)
-        return tf * dvl, tf * dvc, tf * de, tf * dth, dz
+        _, (dvl, dvc, de, dth, dfill), _ = self._two_body_terms(kind, T, y, tf)
+        return tf * dvl, tf * dvc, tf * de, tf * dth, dfill
 
 
 def solve_two_body(

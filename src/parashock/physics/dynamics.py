@@ -31,9 +31,9 @@ import numpy as np
 
 from parashock.conditions import Conditions
 from parashock.exceptions import ConditionsError
-from parashock.geometry import CanopyGeometry
-from parashock.masses import added_masses
 from parashock.options import ModelOptions
+from parashock.physics.geometry import CanopyGeometry
+from parashock.physics.masses import added_masses
 from parashock.units import STANDARD_GRAVITY
 
 __all__ = [
@@ -231,7 +231,7 @@ class Dynamics:
     added_mass_rate: np.ndarray
 
 
-def mass_terms(cases: Cases, T, area_ratio, area_rate, inflating, open_canopy=False):
+def mass_terms(cases: Cases, T, area_ratio, area_rate, *, inflating, open_canopy=False):
     """Included and apparent masses and their T-rate, zero in the initial phase.
 
     With ``open_canopy`` (T > 1) the masses keep their full-inflation values and
@@ -264,6 +264,7 @@ def dynamics(
     area_ratio,
     area_rate,
     filling_time,
+    *,
     inflating,
     masses=None,
     open_canopy=False,
@@ -310,7 +311,9 @@ def dynamics(
         drag_initial = drag_canopy
     g_cos = cases.gravity * np.cos(theta)
     if masses is None:
-        masses = mass_terms(cases, T, area_ratio, area_rate, inflating, open_canopy)
+        masses = mass_terms(
+            cases, T, area_ratio, area_rate, inflating=inflating, open_canopy=open_canopy
+        )
     m_i, m_a, dm_dT = masses
     mass_rate = dm_dT / filling_time
     m_total = m_sys + m_i + m_a
@@ -329,7 +332,7 @@ def dynamics(
     return Dynamics(dv_dt, dtheta_dt, force, m_i, m_a, sp, mass_rate)
 
 
-def continuity_rate(cases: Cases, diameter, inflow_ratio, v, hold: bool = False):
+def continuity_rate(cases: Cases, diameter, inflow_ratio, v, *, hold: bool = False):
     """dDp/dt from continuity, S_in(Dp) phi v / (dV/dDp) (Eqs. 4, 6, 11).
 
     Parameters

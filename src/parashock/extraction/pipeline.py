@@ -2,13 +2,13 @@
 
 :func:`extract` runs the whole inverse half of the method on one record:
 
-1. force: least-squares polynomial F(T) (:mod:`parashock.forcefit`);
+1. force: least-squares polynomial F(T) (:mod:`parashock.extraction.forcefit`);
 2. velocity: impulse equation, Eq. 7, or the load's equation of motion
-   (:mod:`parashock.velocity`);
+   (:mod:`parashock.extraction.velocity`);
 3. area: smooth, monotone fit of the film samples, a(T) = Sp / Sp(T = 1)
-   (:mod:`parashock.areafit`), and the canopy geometry, Eqs. 8-10, 20-21
-   (:mod:`parashock.geometry`), with d(V/V_max)/dT by the chain rule;
-4. inflow: Eqs. 11-12 (:mod:`parashock.inflow`), blended to phi(0) = 1 below T_b.
+   (:mod:`parashock.extraction.areafit`), and the canopy geometry, Eqs. 8-10, 20-21
+   (:mod:`parashock.physics.geometry`), with d(V/V_max)/dT by the chain rule;
+4. inflow: Eqs. 11-12 (:mod:`parashock.extraction.inflow`), blended to phi(0) = 1 below T_b.
 
 The result holds the per-test function table on a grid of T and every fit's
 diagnostics; :meth:`ExtractionResult.functions` gives the test's own pair of input
@@ -22,15 +22,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from parashock.areafit import AreaFit, fit_area
 from parashock.exceptions import ExtractionError, GeometryDomainError
-from parashock.forcefit import ForceFit, fit_force
+from parashock.extraction.areafit import AreaFit, fit_area
+from parashock.extraction.forcefit import ForceFit, fit_force
+from parashock.extraction.inflow import blend_initial, inflow_ratio
+from parashock.extraction.velocity import VelocityHistory, impulse_velocity
 from parashock.functions import InputFunctions
-from parashock.geometry import CanopyGeometry
-from parashock.inflow import blend_initial, inflow_ratio
 from parashock.io.records import TestRecord
 from parashock.options import ModelOptions
-from parashock.velocity import VelocityHistory, impulse_velocity
+from parashock.physics.geometry import CanopyGeometry
 
 __all__ = [
     "ExtractionResult",
@@ -174,7 +174,7 @@ def extract(
     max_degree : int, optional
         Largest degree tried.
     velocity : {"load_equation", "paper_eq7"}, optional
-        How v(T) follows from the force (see :mod:`parashock.velocity`).
+        How v(T) follows from the force (see :mod:`parashock.extraction.velocity`).
     area_monotone : {"auto", True, False}, optional
         Monotone constraint of the area fit.
     blend_below : float, optional

@@ -21,8 +21,8 @@ from scipy.integrate import solve_ivp
 
 from parashock.conditions import Conditions
 from parashock.exceptions import ExtractionError
-from parashock.forward.model import Cases, initial_phase_end, mass_terms
 from parashock.options import ModelOptions
+from parashock.physics.dynamics import Cases, initial_phase_end, mass_terms
 
 __all__ = ["VelocityHistory", "impulse_velocity", "VELOCITY_METHODS"]
 
@@ -70,7 +70,7 @@ def impulse_velocity(
         Grid of dimensionless time, increasing from 0. [-]
     force_fit : callable
         F(T) [N]; for ``paper_eq7`` it must have ``impulse(T)`` (the exact
-        integral from 0), as :class:`~parashock.forcefit.ForceFit` has.
+        integral from 0), as :class:`~parashock.extraction.forcefit.ForceFit` has.
     conditions : Conditions
         The test conditions (v_s, m_l, m_p, theta_0, load drag area...).
     filling_time : float, optional
@@ -119,7 +119,7 @@ def impulse_velocity(
         else:
             a = min(float(area[0](t)), 1.0) if t <= 1 else 1.0
             rate = float(area[1](t)) if t <= 1 else 0.0
-            m_i, m_a, _ = mass_terms(cases, t, max(a, 0.0), rate, True)
+            m_i, m_a, _ = mass_terms(cases, t, max(a, 0.0), rate, inflating=True)
             m_total = m_sys + float(m_i[0]) + float(m_a[0])
             dtheta = -m_sys * g * np.sin(theta) / (m_total * v)
         return [tf * float(dv), tf * float(dtheta)]

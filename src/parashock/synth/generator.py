@@ -33,8 +33,8 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from parashock.conditions import DEFAULT_DRAG_COEFFICIENT
-from parashock.forward.model import knacke_filling_time
 from parashock.io.records import TestRecord, make_record
+from parashock.physics.dynamics import knacke_filling_time
 from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY, from_si, unit_table
 
 __all__ = [
@@ -374,8 +374,8 @@ def truth_run(
     from parashock.forward.reference import solve
     from parashock.forward.twobody import nylon_lines
     from parashock.functions import InputFunctions
-    from parashock.geometry import CanopyGeometry
     from parashock.options import ModelOptions
+    from parashock.physics.geometry import CanopyGeometry
 
     conditions = _conditions(plan, truth, d.drag_coefficient)
     grid = np.round(np.linspace(0, 1, 201), 12)
@@ -625,7 +625,7 @@ def generate_dataset(
         text = "\n".join(lines) + "\n"
         files["peak-only.csv"] = lambda p, text=text: p.write_text(text, encoding="utf-8")
         doc = {
-            "generator": "parashock.generator",
+            "generator": "parashock.synth.generator",
             "seed": seed,
             "truth": asdict(truth),
             "tests": summaries,

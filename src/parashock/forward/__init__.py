@@ -1,0 +1,10 @@
+"""Forward solvers: force-time histories from a pair of input functions.
+
+- :mod:`~parashock.forward.reference`: one case with ``solve_ivp`` at tight tolerance;
+- :mod:`~parashock.forward.batch`: many cases at once, fixed-step RK4 on arrays;
+- :mod:`~parashock.forward.twobody`: load and canopy joined by elastic lines;
+- :mod:`~parashock.forward.segments`: the one-case integration both the reference and
+  the two-body solver use;
+- :mod:`~parashock.forward.peaks`, :mod:`~parashock.forward.results`: the force peak
+  between nodes, and the result containers.
+"""

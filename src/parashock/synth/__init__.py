@@ -1,0 +1,1 @@
+"""The manufactured reference dataset (:mod:`~parashock.synth.generator`)."""
