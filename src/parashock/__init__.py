@@ -3,11 +3,11 @@
 The data's way through the package, one module per stage:
 
 record (:mod:`parashock.io`) -> force fit (:mod:`~parashock.extraction.forcefit`)
--> impulse velocity (:mod:`~parashock.extraction.velocity`, Eq. 7) -> canopy geometry
-(:mod:`~parashock.physics.geometry`, Eqs. 8-10, 20-21) -> inflow
-(:mod:`~parashock.extraction.inflow`, Eqs. 11-12) -> averaging (:mod:`~parashock.averaging`) -> forward solver
-(:mod:`parashock.forward`, Eqs. 2-5, 13-14, 16-19) -> validation and prediction
-(:mod:`~parashock.validation`).
+-> impulse velocity (:mod:`~parashock.extraction.velocity`, Eq. 7) -> canopy
+geometry (:mod:`~parashock.physics.geometry`, Eqs. 8-10, 20-21) -> inflow
+(:mod:`~parashock.extraction.inflow`, Eqs. 11-12) -> averaging
+(:mod:`~parashock.averaging`) -> forward solver (:mod:`parashock.forward`, Eqs. 2-5,
+13-14, 16-19) -> validation and prediction (:mod:`~parashock.validation`).
 """
 
 from importlib.metadata import PackageNotFoundError, version

@@ -186,7 +186,7 @@ APPARENT_MASS_FUNCTIONS = {
     "full": apparent_mass_eq19_full,
     "linear": apparent_mass_eq17,
 }
-"""The apparent-mass models by name, each ``f(a, da/dT, rho V_max, T) -> (m_a, dm_a/dT)``."""
+"""The apparent-mass models by name: ``f(a, da/dT, rho V_max, T) -> (m_a, dm_a/dT)``."""
 
 APPARENT_MASS_MODELS = tuple(APPARENT_MASS_FUNCTIONS)
 """Names of the apparent-mass models (``ModelOptions.apparent_mass``)."""
