@@ -12,8 +12,8 @@ import parashock as ps
 from parashock.cli import main
 from parashock.forward.reference import solve
 from parashock.functions import write_functions
+from parashock.io.record_csv import record_from_result
 from parashock.options import ModelOptions
-from parashock.synth.generator import record_from_result
 
 PREDICT = PREDICT_44
 

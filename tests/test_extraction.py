@@ -7,9 +7,8 @@ import parashock as ps
 from parashock.exceptions import ExtractionError
 from parashock.extraction import EXTRACTION_COLUMNS, extract
 from parashock.forward.reference import solve
-from parashock.io.records import make_record
+from parashock.io.record_csv import make_record, record_from_result
 from parashock.options import ModelOptions
-from parashock.synth.generator import record_from_result
 
 T_B = 0.15
 

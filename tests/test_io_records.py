@@ -16,7 +16,7 @@ import parashock as ps
 from parashock import exceptions as exc
 from parashock.cli import main
 from parashock.io import read_hdf5, write_hdf5
-from parashock.io.records import format_record, parse_record
+from parashock.io.record_csv import format_record, parse_record
 
 DATA = Path(__file__).parent / "data"
 BAD = DATA / "records_bad"

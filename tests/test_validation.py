@@ -5,8 +5,8 @@ import pytest
 
 import parashock as ps
 from parashock.forward.reference import solve
+from parashock.io.record_csv import record_from_result
 from parashock.options import ModelOptions
-from parashock.synth.generator import record_from_result
 from parashock.validation import history_nrmse, leave_one_out, validate
 
 

@@ -28,7 +28,7 @@ import pandas as pd
 from scipy.interpolate import BSpline
 from scipy.optimize import least_squares, lsq_linear
 
-from parashock.exceptions import FitError, ParashockError
+from parashock.exceptions import FitError, OptionsError, ParashockError
 from parashock.extraction import DEFAULT_GRID, ExtractionResult
 from parashock.forward.batch import solve_batch
 from parashock.functions import InputFunctions
@@ -201,50 +201,86 @@ def force_misfit(batch, targets: ForceTargets, index=None) -> tuple[np.ndarray, 
 # ------------------------------------------------------------------ fit method
 
 
+FAILED_CASE_DEVIATION = 1.0
+"""The F_max deviation a failed prediction counts as in ``select`` and ``fit``: a
+100 % miss (as if F_max were 0 or twice the measured), the worst a usable pair shows;
+a pair that fails a test must not score better than one that misses it. [-]"""
+
+DEFAULT_SMOOTHNESS = 0.3
+"""``fit``: weight of the roughness penalty (second differences of the spline
+parameters) beside the force residuals, which are normalised by each test's F_max;
+a hand-chosen balance (not tuned by cross-validation) that keeps the fitted pair free
+of wiggles between the knots. [-]"""
+
+DEFAULT_CLOSENESS = 0.3
+"""``fit``: weight of the pull of log(phi) (and log(a)) towards the tests' mean, per
+grid point; it ties the fit to the measured functions where the force histories
+say little about them. [-]"""
+
+INFLOW_LEVEL_RAMP = 0.15
+"""``fit`` in prescribed-area mode: T over which the fitted inflow level is ramped
+in from phi(0) = 1 (the T_b of the extraction's blend), so that the pair keeps the
+physical initial value phi(0) = 1 of every extraction. [-]"""
+
+
 class _Parametrisation:
     """The functions a forward mode uses, as smooth positive functions of parameters.
 
-    ``continuity`` mode uses phi(T) alone: phi = exp(B-spline(parameters)).
-    ``prescribed_area`` mode uses a(T) in full and phi(T) only through the filling
-    time (the continuity integral): a(T) = A(T)/A(1), A a cubic B-spline whose
-    coefficients are a cumulative sum of exp(parameters), positive and
-    non-decreasing; phi keeps the mean's shape with a fitted level,
-    phi = phi_mean exp(c), which is what the integral determines (a free shape
+    ``continuity`` mode uses phi(T) alone: phi = exp(B-spline(parameters)), with the
+    first coefficient fixed at 0 so that phi(0) = 1 (the physical initial value
+    every extraction is blended to). ``prescribed_area`` mode uses a(T) in full and
+    phi(T) only through the filling time (the continuity integral):
+    a(T) = a0 + (1 - a0) B(T)/B(1), B a cubic B-spline whose coefficients are a
+    cumulative sum of 0 and exp(parameters), so that a is non-decreasing and starts
+    at the tests' mean a0 = a(0); phi keeps the mean's shape with a fitted level,
+    phi = phi_mean exp(c w(T)), w rising smoothly from 0 at T = 0 to 1 at
+    :data:`INFLOW_LEVEL_RAMP`, which is what the integral determines (a free shape
     would trade phi early against phi late without physical meaning).
     """
 
-    def __init__(self, grid, intervals: int, fit_area: bool, mean_inflow):
+    def __init__(self, grid, intervals: int, fit_area: bool, mean_area, mean_inflow):
         self.grid = grid
         inner = np.linspace(0, 1, intervals + 1)
         self.knots = np.concatenate([[0.0] * 3, inner, [1.0] * 3])
         self.n_coef = len(self.knots) - 4
         self.basis = BSpline.design_matrix(grid, self.knots, 3).toarray()
         self.fit_area = fit_area
+        self.initial_area = float(mean_area[0])
         self.mean_inflow = mean_inflow
-        self.n_params = self.n_coef + (1 if fit_area else 0)
+        s = np.clip(grid / INFLOW_LEVEL_RAMP, 0.0, 1.0)
+        self.level_weight = s * s * (3 - 2 * s)
+        # free spline coefficients: all but the first (fixed by a(0) or phi(0) = 1)
+        self.n_free = self.n_coef - 1
+        self.n_params = self.n_free + (1 if fit_area else 0)
 
     def functions(self, params, area_fixed):
+        """(a, phi) on the grid for the parameters."""
         if not self.fit_area:
-            return area_fixed, np.exp(self.basis @ params)
-        coef = np.cumsum(np.exp(params[: self.n_coef]))
+            return area_fixed, np.exp(self.basis[:, 1:] @ params)
+        coef = np.concatenate([[0.0], np.cumsum(np.exp(params[: self.n_free]))])
         raw = self.basis @ coef
-        return raw / raw[-1], self.mean_inflow * np.exp(params[self.n_coef])
+        a0 = self.initial_area
+        area = a0 + (1.0 - a0) * raw / raw[-1]
+        return area, self.mean_inflow * np.exp(params[self.n_free] * self.level_weight)
 
     def initial(self, area, inflow):
         """Parameters whose functions are closest to (area, inflow) in least squares."""
         if not self.fit_area:
             log_phi = np.log(np.maximum(inflow, 1e-3))
-            return np.linalg.lstsq(self.basis, log_phi, rcond=None)[0]
-        # the monotone least-squares fit of a: non-negative increments of the
-        # coefficients (bounded linear least squares), floored for their logarithm
-        cumulative = np.tril(np.ones((self.n_coef, self.n_coef)))
-        solution = lsq_linear(self.basis @ cumulative, area, bounds=(0.0, np.inf))
-        increments = np.maximum(solution.x, 1e-6 * area.max())
+            return np.linalg.lstsq(self.basis[:, 1:], log_phi, rcond=None)[0]
+        # the monotone least-squares fit of B = (a - a0)/(1 - a0): non-negative
+        # increments of the coefficients (bounded linear least squares), floored
+        # for their logarithm
+        a0 = self.initial_area
+        target = (area - a0) / (1.0 - a0)
+        cumulative = np.tril(np.ones((self.n_coef, self.n_coef)))[:, 1:]
+        solution = lsq_linear(self.basis @ cumulative, target, bounds=(0.0, np.inf))
+        increments = np.maximum(solution.x, 1e-6 * target.max())
         return np.concatenate([np.log(increments), [0.0]])
 
     def roughness(self, params):
         """Second differences of the spline parameters (smoothness penalty)."""
-        return np.diff(params[: self.n_coef], 2)
+        return np.diff(params[: self.n_free], 2)
 
 
 def _fit(
@@ -264,7 +300,9 @@ def _fit(
 ):
     targets = ForceTargets.from_records(records)
     n_tests = len(targets.conditions)
-    param = _Parametrisation(grid, intervals, mode == "prescribed_area", mean_inflow)
+    param = _Parametrisation(
+        grid, intervals, mode == "prescribed_area", mean_area, mean_inflow
+    )
     p0 = param.initial(mean_area, mean_inflow)
     options = options.replace(mode=mode)
     log_mean_inflow = np.log(np.maximum(mean_inflow, 1e-3))
@@ -291,8 +329,9 @@ def _fit(
         index = np.tile(np.arange(n_tests), len(pairs))
         history, peak = force_misfit(batch, targets, index)
         failed = ~np.isfinite(peak)
-        history[failed] = 1.0 / np.sqrt(history.shape[1])  # a failed case misses by F_max
-        peak[failed] = 1.0
+        # a failed case misses by F_max at every comparison time
+        history[failed] = FAILED_CASE_DEVIATION / np.sqrt(history.shape[1])
+        peak[failed] = FAILED_CASE_DEVIATION
         res = np.concatenate(
             [history.reshape(len(pairs), -1), peak.reshape(len(pairs), -1)], axis=1
         )
@@ -377,8 +416,8 @@ def derive(
     grid=None,
     options: ModelOptions | None = None,
     intervals: int = 7,
-    smoothness: float = 0.3,
-    closeness: float = 0.3,
+    smoothness: float = DEFAULT_SMOOTHNESS,
+    closeness: float = DEFAULT_CLOSENESS,
     max_iterations: int = 40,
     steps_per_interval: int = 2,
     progress: bool = False,
@@ -417,7 +456,9 @@ def derive(
     DerivedFunctions
     """
     if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, found {method!r}")
+        raise OptionsError(
+            f"method: expected one of {', '.join(METHODS)}, found {method!r}"
+        )
     extractions = list(extractions)
     if not extractions:
         raise ParashockError(
@@ -490,5 +531,5 @@ def _score_candidates(candidates, grid, records, options) -> np.ndarray:
     pairs = [_pair(grid, a, p, pd.DataFrame(), {}) for a, p in candidates]
     batch = _solve_pairs(pairs, conditions, options, histories=False)
     deviation = batch.max_force.reshape(len(pairs), len(conditions)) / peaks - 1
-    deviation = np.where(np.isfinite(deviation), deviation, 1.0)  # a failed case: 100 %
+    deviation = np.where(np.isfinite(deviation), deviation, FAILED_CASE_DEVIATION)
     return np.sqrt(np.mean(deviation**2, axis=1))

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from parashock.exceptions import ParashockError
+from parashock.exceptions import InputError, ParashockError
 
 __all__ = ["main", "build_parser"]
 
@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-class UsageError(ParashockError):
+class UsageError(InputError):
     """A command-line argument that is missing or malformed."""
 
 
@@ -117,10 +117,7 @@ def _check_outputs(outputs, inputs):
 
     paths = [Path(p) for p in inputs]
     files = [p for p in paths if p.exists()]
-    try:
-        files += dataset_files([p for p in paths if p.is_dir()])
-    except ParashockError:
-        pass
+    files += dataset_files([p for p in paths if p.is_dir()])
     check_not_input([Path(o) for o in outputs if o], files)
 
 
@@ -255,7 +252,7 @@ def _configure_extract(p):
 def _run_extract(args) -> int:
     from parashock.io import read_dataset
     from parashock.io.atomic import write_files
-    from parashock.io.records import safe_name
+    from parashock.io.csvtext import safe_name
     from parashock.io.tables import format_extraction
 
     out = Path(args.out)
@@ -446,9 +443,10 @@ def _run_validate(args) -> int:
 
 def _validation_figures(args, dataset, report, functions, options):
     """Force histories (measured and calculated) per record, and the deviations."""
+    from parashock.exceptions import SolverError
     from parashock.forward.reference import solve
     from parashock.io.atomic import write_files
-    from parashock.io.records import safe_name
+    from parashock.io.csvtext import safe_name
     from parashock.plots.forward_plots import plot_force_comparison
     from parashock.plots.validation_plots import plot_deviations, plot_unique_functions
 
@@ -469,12 +467,15 @@ def _validation_figures(args, dataset, report, functions, options):
                             record.conditions.replace(filling_time=None),
                             options.replace(mode=mode),
                         )
-                    except ParashockError:
-                        continue
+                    except SolverError as exc:
+                        left_out.append(f"{p.name}: {mode} left out ({exc})")
                 plot_force_comparison(record, runs, p, units=args.units)
 
             files[f"force-{safe_name(record.test_id)}.png"] = figure
+    left_out: list[str] = []
     write_files(Path(args.figures), files)
+    for line in left_out:
+        print(f"figure {' '.join(line.split())}")
 
 
 register(
@@ -684,10 +685,15 @@ def main(argv: list[str] | None = None) -> int:
     _, _, run = _COMMANDS[args.command]
     try:
         return run(args)
-    except ParashockError as exc:
+    except InputError as exc:
         message = " ".join(str(exc).split())
         print(f"{PROG} {args.command}: error: {message}", file=sys.stderr)
         return 2
+    except ParashockError as exc:
+        # valid input on which a solver or a fit failed
+        message = " ".join(str(exc).split())
+        print(f"{PROG} {args.command}: failed: {message}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # pragma: no cover
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130

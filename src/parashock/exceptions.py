@@ -1,8 +1,13 @@
 """Named errors and warnings of parashock.
 
-Every error a user can cause derives from :class:`ParashockError`; the command line
-turns it into exit status 2 and one line on stderr. Errors about an input say where
-(file, line or field), what was expected and what was found.
+Every error parashock raises on purpose derives from :class:`ParashockError`, in two
+families the command line tells apart:
+
+- :class:`InputError`: the input (a file, a field, an argument, an option) is not what
+  was expected. Exit status 2, one line on stderr that says where (file, line or
+  field), what was expected and what was found.
+- the others (:class:`SolverError`, :class:`FitError`): a computation failed on valid
+  input. Exit status 1, one line with the reason.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ __all__ = [
     "TableError",
     "FileFormatError",
     "ConditionsError",
+    "OptionsError",
     "GeometryDomainError",
     "FunctionTableError",
     "ExtractionError",
@@ -113,7 +119,11 @@ class ConditionsError(InputError):
     """Test or design conditions that the model cannot take (non-positive mass...)."""
 
 
-class GeometryDomainError(ParashockError):
+class OptionsError(InputError, ValueError):
+    """A model option or function argument that is not one of those it takes."""
+
+
+class GeometryDomainError(InputError):
     """A canopy diameter outside the domain of the geometric canopy model."""
 
 
@@ -121,7 +131,7 @@ class FunctionTableError(InputError):
     """An area/inflow function table that is malformed or physically invalid."""
 
 
-class ExtractionError(ParashockError):
+class ExtractionError(InputError):
     """A record lacks what an extraction step needs (area samples, filling time...)."""
 
 

@@ -1,8 +1,13 @@
 """The input functions of the opening-shock model: area a(T) and inflow phi(T).
 
 An :class:`InputFunctions` is a table of a(T) = Sp/Sp_max and phi(T) = v_in*/v on a
-grid of T from 0 to 1, with a smooth interpolant (a cubic spline through the table)
-and the interpolant's own derivative da/dT, never finite differences of the table.
+grid of T from 0 to 1, with an interpolant and the interpolant's own derivative da/dT,
+never finite differences of the table. The area table is interpolated by a
+monotonicity-preserving cubic (the cubic spline's knot slopes through Hyman's filter,
+:func:`area_interpolant`): a monotone table gives a monotone a(T), so da/dT >= 0
+wherever the table does not decrease, which a C2 cubic spline does not guarantee (it
+overshoots between steep and flat parts). The
+inflow table, which is not monotone, is interpolated by a C2 cubic spline.
 Beyond T = 1 the canopy is fully open: a = 1, da/dT = 0, and phi keeps its value at
 T = 1.
 
@@ -27,13 +32,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from parashock.exceptions import FileFormatError, FunctionTableError
 
 __all__ = [
     "FUNCTIONS_MAGIC",
     "InputFunctions",
+    "area_interpolant",
+    "inflow_interpolant",
     "read_functions",
     "write_functions",
     "format_functions",
@@ -42,6 +49,71 @@ __all__ = [
 
 FUNCTIONS_MAGIC = "# parashock functions v1"
 _REQUIRED = ("T", "area_ratio", "inflow_ratio")
+
+
+def area_interpolant(T, area_ratio, axis: int = 0) -> CubicHermiteSpline:
+    """The interpolant of an area table: a monotonicity-preserving cubic.
+
+    The C2 cubic spline's slopes at the knots, limited where they would let the
+    interpolant leave the data's shape (the Hyman filter): at every knot where
+    the data are monotone, the slope takes the sign of the data and at most three
+    times the smaller neighbouring secant slope, which keeps each piece monotone
+    (Fritsch and Carlson's sufficient condition); where the data are flat or turn,
+    the slope is zero. Where no slope is limited the interpolant is the cubic
+    spline itself (fourth-order accurate); everywhere it is C1 with da/dT its own.
+
+    Parameters
+    ----------
+    T : array_like
+        Grid of T. [-]
+    area_ratio : array_like
+        a(T) on the grid (several tables along the other axis). [-]
+    axis : int, optional
+        Axis of ``area_ratio`` along T.
+
+    Returns
+    -------
+    scipy.interpolate.CubicHermiteSpline
+        Monotone between monotone data; its ``derivative()`` is da/dT.
+
+    References
+    ----------
+    .. [1] J. M. Hyman, "Accurate monotonicity preserving cubic interpolation",
+       SIAM J. Sci. Stat. Comput. 4(4), 645-654, 1983.
+    .. [2] F. N. Fritsch and R. E. Carlson, "Monotone piecewise cubic
+       interpolation", SIAM J. Numer. Anal. 17(2), 238-246, 1980.
+    """
+    x = np.asarray(T, dtype=float)
+    y = np.moveaxis(np.asarray(area_ratio, dtype=float), axis, 0)
+    slopes = CubicSpline(x, y, axis=0).derivative()(x)
+    shape = (-1,) + (1,) * (y.ndim - 1)
+    secant = np.diff(y, axis=0) / np.diff(x).reshape(shape)
+    left = np.concatenate([secant[:1], secant], axis=0)  # secant before each knot
+    right = np.concatenate([secant, secant[-1:]], axis=0)  # secant after it
+    monotone = left * right > 0
+    bound = 3.0 * np.minimum(np.abs(left), np.abs(right))
+    limited = np.sign(right) * np.clip(np.sign(right) * slopes, 0.0, bound)
+    slopes = np.where(monotone, limited, 0.0)
+    return CubicHermiteSpline(x, y, slopes, axis=0)
+
+
+def inflow_interpolant(T, inflow_ratio, axis: int = 0) -> CubicSpline:
+    """The interpolant of an inflow table: a C2 cubic spline (not-a-knot ends).
+
+    Parameters
+    ----------
+    T : array_like
+        Grid of T. [-]
+    inflow_ratio : array_like
+        phi(T) on the grid. [-]
+    axis : int, optional
+        Axis of ``inflow_ratio`` along T.
+
+    Returns
+    -------
+    scipy.interpolate.CubicSpline
+    """
+    return CubicSpline(T, inflow_ratio, axis=axis)
 
 
 @dataclass(eq=False)
@@ -76,9 +148,9 @@ class InputFunctions:
         self.area_ratio = np.asarray(self.area_ratio, dtype=float).copy()
         self.inflow_ratio = np.asarray(self.inflow_ratio, dtype=float).copy()
         self._validate()
-        self._area = CubicSpline(self.T, self.area_ratio)
+        self._area = area_interpolant(self.T, self.area_ratio)
         self._area_rate = self._area.derivative()
-        self._inflow = CubicSpline(self.T, self.inflow_ratio)
+        self._inflow = inflow_interpolant(self.T, self.inflow_ratio)
 
     def _validate(self) -> None:
         def fail(message, column):
@@ -126,8 +198,8 @@ class InputFunctions:
         return self._inflow(np.clip(t, 0.0, 1.0))
 
     @property
-    def spline_area(self) -> CubicSpline:
-        """The cubic spline through the area table."""
+    def spline_area(self) -> CubicHermiteSpline:
+        """The shape-preserving interpolant of the area table."""
         return self._area
 
     @property

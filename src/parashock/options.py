@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from parashock.exceptions import OptionsError
 from parashock.physics.geometry import CAPS
 from parashock.physics.masses import APPARENT_MASS_MODELS
 
@@ -71,21 +72,21 @@ class ModelOptions:
         }
         for name, (value, allowed) in checks.items():
             if value not in allowed:
-                raise ValueError(
+                raise OptionsError(
                     f"{name}: expected one of {', '.join(allowed)}, found {value!r}"
                 )
         if not 0 <= self.initial_phase_end < 1:
-            raise ValueError(
+            raise OptionsError(
                 f"initial_phase_end: expected 0 <= T_0 < 1, found {self.initial_phase_end}"
             )
         if not self.end_time >= 1:
-            raise ValueError(f"end_time: expected T_end >= 1, found {self.end_time}")
+            raise OptionsError(f"end_time: expected T_end >= 1, found {self.end_time}")
         if self.initial_drag_area is not None and not self.initial_drag_area >= 0:
-            raise ValueError(
+            raise OptionsError(
                 f"initial_drag_area: expected >= 0 m^2, found {self.initial_drag_area}"
             )
         if self.initial_diameter is not None and not self.initial_diameter > 0:
-            raise ValueError(
+            raise OptionsError(
                 f"initial_diameter: expected > 0 m, found {self.initial_diameter}"
             )
 

@@ -13,7 +13,7 @@ from functools import lru_cache
 
 import pint
 
-from parashock.exceptions import UnitError, ValueRangeError
+from parashock.exceptions import OptionsError, UnitError, ValueRangeError
 
 __all__ = [
     "ureg",
@@ -89,7 +89,7 @@ SI = {
 def unit_table(units: str) -> dict[str, str]:
     """The unit of each kind of quantity for ``units`` (``"imperial"`` or ``"si"``)."""
     if units not in ("imperial", "si"):
-        raise ValueError(f"units: expected 'imperial' or 'si', found {units!r}")
+        raise OptionsError(f"units: expected 'imperial' or 'si', found {units!r}")
     return IMPERIAL if units == "imperial" else SI
 
 

@@ -28,14 +28,27 @@ __all__ = ["ValidationReport", "validate", "leave_one_out", "history_nrmse", "su
 def history_nrmse(record, t_pred, f_pred) -> float:
     """RMS of the force-history difference over the measured samples, / F_max measured.
 
-    The comparison runs over the measured samples within the predicted history's
-    time span.
+    The comparison runs over every measured sample, so that the window is the
+    record's and the same for every prediction. Where the predicted history ends
+    before the record (a prediction with a shorter t_f), its last value (the open
+    canopy's drag, which changes slowly) stands for the rest.
+
+    Parameters
+    ----------
+    record : TestRecord
+        The measured record (force history).
+    t_pred, f_pred : array_like
+        Predicted times [s] and forces [N] (NaN padding ignored).
+
+    Returns
+    -------
+    float
+        The normalised RMS difference. [-]
     """
     t, f = record.force_trace()
-    ok = np.isfinite(t_pred)
+    ok = np.isfinite(t_pred) & np.isfinite(f_pred)
     t_pred, f_pred = np.asarray(t_pred)[ok], np.asarray(f_pred)[ok]
-    inside = t <= t_pred[-1]
-    diff = np.interp(t[inside], t_pred, f_pred) - f[inside]
+    diff = np.interp(t, t_pred, f_pred) - f
     return float(np.sqrt(np.mean(diff**2)) / np.max(f))
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from parashock.exceptions import OptionsError
+
 __all__ = ["SHIPPED_FUNCTIONS", "SHIPPED_METHOD", "shipped_functions_path"]
 
 _HERE = Path(__file__).parent
@@ -31,7 +33,7 @@ def shipped_functions_path(mode: str = "prescribed_area") -> Path | None:
     """The shipped unique function table of a forward mode (``None`` if absent)."""
     path = SHIPPED_FUNCTIONS.get(mode)
     if path is None:
-        raise ValueError(
+        raise OptionsError(
             f"mode: expected one of {', '.join(SHIPPED_FUNCTIONS)}, found {mode!r}"
         )
     return path if path.is_file() else None

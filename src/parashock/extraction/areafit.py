@@ -29,12 +29,20 @@ import numpy as np
 from scipy.interpolate import BSpline
 from scipy.optimize import lsq_linear
 
-from parashock.exceptions import FitError, FitWarning
+from parashock.exceptions import FitError, FitWarning, OptionsError
 
-__all__ = ["AreaFit", "fit_area", "EXACT_SAMPLES_RMS"]
+__all__ = ["AreaFit", "fit_area", "EXACT_SAMPLES_RMS", "GCV_PENALTY_WEIGHTS"]
 
 EXACT_SAMPLES_RMS = 2e-3
-"""Below this RMS residual (of ln Sp) the area samples are taken as exact, not film."""
+"""Below this RMS residual (of ln Sp) the area samples are taken as exact, not film:
+0.2 % of the area, well below the 1-5 % read error of film frames and well above the
+round-off of samples written with 5 significant digits (1e-5). [-]"""
+
+GCV_PENALTY_WEIGHTS = np.logspace(-10, 3, 40)
+"""Penalty weights searched by generalised cross-validation, relative to
+trace(B^T B) / trace(P^T P) of the design and penalty matrices: from interpolation
+(1e-10) to the penalty's null space (1e3, a straight line in each piece); 40 steps,
+about three per decade, resolve the flat minimum of the GCV score. [-]"""
 
 
 @dataclass
@@ -130,7 +138,7 @@ def _free_spline(t, ys, lo, hi, intervals, smoothing, break_at=None):
 
     if smoothing == "gcv":
         score, lam, coef, hat = min(
-            (solve(lam) for lam in np.logspace(-10, 3, 40)), key=lambda r: r[0]
+            (solve(lam) for lam in GCV_PENALTY_WEIGHTS), key=lambda r: r[0]
         )
     else:
         score, lam, coef, hat = solve(float(smoothing))
@@ -205,7 +213,7 @@ def fit_area(
     if n < 5:
         raise FitError(f"expected at least 5 projected-area samples, found {n}")
     if scale not in ("log", "linear"):
-        raise ValueError(f"scale: expected 'log' or 'linear', found {scale!r}")
+        raise OptionsError(f"scale: expected 'log' or 'linear', found {scale!r}")
     lo, hi = domain if domain is not None else (float(t.min()), float(t.max()))
     if break_at is not None and not lo < break_at < hi:
         break_at = None

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.polynomial import Chebyshev
 
-from parashock.exceptions import FitError
+from parashock.exceptions import FitError, OptionsError
 
 __all__ = ["ForceFit", "fit_force", "DEGREE_CRITERIA"]
 
@@ -127,7 +127,7 @@ def fit_force(
         rms = float(np.sqrt(np.mean((poly(t) - f) ** 2)))
         return ForceFit(poly, int(degree), rms, "fixed", n, domain)
     if degree not in DEGREE_CRITERIA:
-        raise ValueError(
+        raise OptionsError(
             f"degree: expected an integer or one of {DEGREE_CRITERIA}, found {degree!r}"
         )
     top = min(max_degree, n // 3 - 1)

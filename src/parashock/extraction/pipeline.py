@@ -22,13 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from parashock.exceptions import ExtractionError, GeometryDomainError
+from parashock.exceptions import ExtractionError, GeometryDomainError, OptionsError
 from parashock.extraction.areafit import AreaFit, fit_area
 from parashock.extraction.forcefit import ForceFit, fit_force
 from parashock.extraction.inflow import blend_initial, inflow_ratio
 from parashock.extraction.velocity import VelocityHistory, impulse_velocity
 from parashock.functions import InputFunctions
-from parashock.io.records import TestRecord
+from parashock.io.record_csv import TestRecord
 from parashock.options import ModelOptions
 from parashock.physics.geometry import CanopyGeometry
 
@@ -41,7 +41,10 @@ __all__ = [
 ]
 
 AREA_AFTER_FILL = 0.25
-"""Area samples up to T = 1 + this join the area fit (beyond the break at T = 1)."""
+"""Area samples up to T = 1 + this join the area fit (beyond the break at T = 1):
+the first quarter of t_f after the fill, where the canopy breathes about its
+full-open area, sets the level at T = 1 from 5-15 more film frames; later frames
+(overinflation, oscillation) would pull it. [-]"""
 
 DEFAULT_GRID = np.round(np.linspace(0.0, 1.0, 101), 12)
 """The default grid of T: 0 to 1 by 0.01."""
@@ -149,6 +152,126 @@ def _area_samples(record: TestRecord, tf: float, max_start: float):
     return T[keep], sp[keep]
 
 
+def _checked_filling_time(record: TestRecord, label: str) -> float:
+    """The record's filling time, after checking it has what extraction needs."""
+    if not record.has_force:
+        raise ExtractionError(f"{label}: expected force samples, found none")
+    tf = record.conditions.filling_time
+    if tf is None:
+        raise ExtractionError(f"{label}: extraction needs the header key 'filling_time'")
+    return tf
+
+
+def _checked_grid(grid) -> np.ndarray:
+    grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
+    if abs(grid[0]) > 1e-12 or abs(grid[-1] - 1) > 1e-12 or np.any(np.diff(grid) <= 0):
+        raise OptionsError("grid: expected strictly increasing T from 0 to 1")
+    return grid
+
+
+def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> ForceFit:
+    """Step 1: the least-squares polynomial F(T) over the fill, 0 <= T <= 1."""
+    t_force, f_force = record.force_trace()
+    T_force = t_force / tf
+    inside = T_force <= 1.0 + 1e-12
+    return fit_force(
+        T_force[inside], f_force[inside], degree, max_degree=max_degree, domain=(0.0, 1.0)
+    )
+
+
+def _fit_area_history(record: TestRecord, tf: float, max_start, monotone, label):
+    """Step 3: the area fit Sp(T), and a(T) = Sp/Sp(1) with its derivative."""
+    T_area, sp = _area_samples(record, tf, max_start)
+    area_fit = fit_area(
+        T_area,
+        sp,
+        monotone=monotone,
+        domain=(0.0, max(1.0, float(T_area.max()))),
+        break_at=1.0,
+    )
+    sp_full = float(area_fit(1.0))
+    if not sp_full > 0:
+        raise ExtractionError(f"{label}: the area fit at T = 1 is not positive")
+
+    def area(T):
+        return area_fit(T) / sp_full
+
+    def area_rate(T):
+        return area_fit.derivative(T) / sp_full
+
+    return area_fit, area, area_rate
+
+
+def _canopy_and_inflow(T, velocity, area, area_rate, geometry, conditions, tf, label):
+    """Steps 3-4: geometry (Eqs. 8-10, 20-21) and inflow (Eqs. 11-12) along T.
+
+    d(V/V_max)/dT comes by the chain rule, dV/dDp dDp/da da/dT, never by
+    differencing samples.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(a, d [m], S_in [m^2], V [m^3], d(V/V_max)/dT, phi)``.
+    """
+    a = area(T)
+    a_pos = np.maximum(a, 0.0)
+    dp = geometry.projected_diameter(a_pos)
+    try:
+        d, s_in, volume, dvolume = geometry.evaluate(dp)
+    except GeometryDomainError as exc:
+        raise ExtractionError(f"{label}: {exc}") from None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ddp = np.where(
+            a_pos > 0,
+            geometry.max_projected_diameter * area_rate(T) / (2 * np.sqrt(a_pos)),
+            0.0,
+        )
+    volume_rate = dvolume * ddp / geometry.max_volume
+    s0 = geometry.nominal_area
+    v_s = conditions.snatch_velocity
+    phi = inflow_ratio(
+        volume_rate, s_in / s0, velocity / v_s, geometry.max_volume, s0, v_s, tf
+    )
+    return a, d, s_in, volume, volume_rate, phi
+
+
+_BLEND_PROBE = 1e-4
+"""Half-step of the central difference that gives phi's slope at T_b. [-]"""
+
+
+def _velocity_grid(grid, blend_below) -> np.ndarray:
+    """The grid with the probes around T_b where phi's value and slope are read."""
+    if not blend_below > 0:
+        return grid
+    h = _BLEND_PROBE
+    return np.unique(
+        np.concatenate([grid, [blend_below - h, blend_below, blend_below + h]])
+    )
+
+
+def _blend_near_start(grid, v_grid, phi, blend_below, label):
+    """Step 5: phi on the grid, blended to phi(0) = 1 below T_b (and the marks)."""
+    phi_grid = phi[np.searchsorted(v_grid, grid)]
+    blended = np.zeros(grid.shape, dtype=bool)
+    if blend_below > 0:
+        h = _BLEND_PROBE
+        k = np.searchsorted(v_grid, [blend_below - h, blend_below, blend_below + h])
+        value = float(phi[k[1]])
+        slope = float((phi[k[2]] - phi[k[0]]) / (2 * h))
+        if not (np.isfinite(value) and np.isfinite(slope)):
+            raise ExtractionError(
+                f"{label}: the inflow function is undefined at T_b = {blend_below}"
+            )
+        phi_grid, blended = blend_initial(grid, phi_grid, blend_below, slope, value)
+    bad = ~np.isfinite(phi_grid)
+    if np.any(bad):
+        raise ExtractionError(
+            f"{label}: the inflow function is undefined at T = {grid[bad][0]:.3g} (zero "
+            "inlet area or velocity); raise blend_below"
+        )
+    return phi_grid, blended
+
+
 def extract(
     record: TestRecord,
     *,
@@ -162,6 +285,11 @@ def extract(
     max_area_start: float = 0.05,
 ) -> ExtractionResult:
     """Extract the area and inflow functions of one test record (Section III).
+
+    The steps, each a function of this module: fit the force (step 1), integrate
+    the velocity (step 2, Eq. 7 or the load's equation), fit the area (step 3),
+    evaluate the canopy geometry and the inflow (steps 3-4, Eqs. 8-12, 20-21),
+    blend near T = 0 (step 5).
 
     Parameters
     ----------
@@ -194,52 +322,23 @@ def extract(
     ExtractionError
         No force, no area samples, area samples that stop before T = 1, no
         filling time, or a velocity that reaches zero.
+
+    References
+    ----------
+    .. [1] Heinrich, H. G. and Saari, D. P., "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft,
+       15(2), 1978, Section III.
     """
     options = options or ModelOptions()
     c = record.conditions
     label = f"record '{record.test_id}' ({record.source})"
-    if not record.has_force:
-        raise ExtractionError(f"{label}: expected force samples, found none")
-    tf = c.filling_time
-    if tf is None:
-        raise ExtractionError(f"{label}: extraction needs the header key 'filling_time'")
-    grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
-    if abs(grid[0]) > 1e-12 or abs(grid[-1] - 1) > 1e-12 or np.any(np.diff(grid) <= 0):
-        raise ValueError("grid: expected strictly increasing T from 0 to 1")
-    T_area, sp = _area_samples(record, tf, max_area_start)
-
-    t_force, f_force = record.force_trace()
-    T_force = t_force / tf
-    inside = T_force <= 1.0 + 1e-12
-    force_fit = fit_force(
-        T_force[inside],
-        f_force[inside],
-        force_degree,
-        max_degree=max_degree,
-        domain=(0.0, 1.0),
+    tf = _checked_filling_time(record, label)
+    grid = _checked_grid(grid)
+    force_fit = _fit_force_history(record, tf, force_degree, max_degree)
+    area_fit, area, area_rate = _fit_area_history(
+        record, tf, max_area_start, area_monotone, label
     )
-    area_fit = fit_area(
-        T_area,
-        sp,
-        monotone=area_monotone,
-        domain=(0.0, max(1.0, float(T_area.max()))),
-        break_at=1.0,
-    )
-    sp_full = float(area_fit(1.0))
-    if not sp_full > 0:
-        raise ExtractionError(f"{label}: the area fit at T = 1 is not positive")
-
-    def area(T):
-        return area_fit(T) / sp_full
-
-    def area_rate(T):
-        return area_fit.derivative(T) / sp_full
-
-    h = 1e-4
-    probes = (
-        np.array([blend_below - h, blend_below, blend_below + h]) if blend_below > 0 else []
-    )
-    v_grid = np.unique(np.concatenate([grid, probes]))
+    v_grid = _velocity_grid(grid, blend_below)
     vel = impulse_velocity(
         v_grid,
         force_fit,
@@ -250,54 +349,12 @@ def extract(
         options=options,
     )
     geometry = CanopyGeometry(c.nominal_diameter, c.line_length, options.cap)
-
-    def pipeline(T, v):
-        a = area(T)
-        a_pos = np.maximum(a, 0.0)
-        dp = geometry.projected_diameter(a_pos)
-        try:
-            d, s_in, volume, dvolume = geometry.evaluate(dp)
-        except GeometryDomainError as exc:
-            raise ExtractionError(f"{label}: {exc}") from None
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ddp = np.where(
-                a_pos > 0,
-                geometry.max_projected_diameter * area_rate(T) / (2 * np.sqrt(a_pos)),
-                0.0,
-            )
-        volume_rate = dvolume * ddp / geometry.max_volume
-        s0 = geometry.nominal_area
-        phi = inflow_ratio(
-            volume_rate,
-            s_in / s0,
-            v / c.snatch_velocity,
-            geometry.max_volume,
-            s0,
-            c.snatch_velocity,
-            tf,
-        )
-        return a, d, s_in, volume, volume_rate, phi
-
-    a, d, s_in, volume, volume_rate, phi = pipeline(v_grid, vel.velocity)
+    a, d, s_in, volume, volume_rate, phi = _canopy_and_inflow(
+        v_grid, vel.velocity, area, area_rate, geometry, c, tf, label
+    )
+    phi_grid, blended = _blend_near_start(grid, v_grid, phi, blend_below, label)
     on_grid = np.searchsorted(v_grid, grid)
     s0 = geometry.nominal_area
-    phi_grid = phi[on_grid]
-    blended = np.zeros(grid.shape, dtype=bool)
-    if blend_below > 0:
-        k = np.searchsorted(v_grid, probes)
-        value = float(phi[k[1]])
-        slope = float((phi[k[2]] - phi[k[0]]) / (2 * h))
-        if not (np.isfinite(value) and np.isfinite(slope)):
-            raise ExtractionError(
-                f"{label}: the inflow function is undefined at T_b = {blend_below}"
-            )
-        phi_grid, blended = blend_initial(grid, phi_grid, blend_below, slope, value)
-    bad = ~np.isfinite(phi_grid)
-    if np.any(bad):
-        raise ExtractionError(
-            f"{label}: the inflow function is undefined at T = {grid[bad][0]:.3g} (zero "
-            "inlet area or velocity); raise blend_below"
-        )
     table = pd.DataFrame(
         {
             "T": grid,

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from parashock.conditions import Conditions
-from parashock.exceptions import ExtractionError
+from parashock.exceptions import ExtractionError, OptionsError
 from parashock.options import ModelOptions
 from parashock.physics.dynamics import Cases, initial_phase_end, mass_terms
 
@@ -101,7 +101,7 @@ def impulse_velocity(
         theta = np.full(grid.shape, conditions.trajectory_angle)
         return VelocityHistory(grid, v, theta, method)
     if method != "load_equation":
-        raise ValueError(f"method: expected one of {VELOCITY_METHODS}, found {method!r}")
+        raise OptionsError(f"method: expected one of {VELOCITY_METHODS}, found {method!r}")
     cases = Cases.from_conditions([conditions], options)
     g = float(cases.gravity[0])
     t0 = float(initial_phase_end(cases, tf)[0])

@@ -23,13 +23,17 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from parashock.conditions import Conditions
-from parashock.exceptions import ConditionsError, FunctionTableError, SolverError
+from parashock.exceptions import (
+    ConditionsError,
+    FunctionTableError,
+    OptionsError,
+    SolverError,
+)
 from parashock.forward.peaks import segment_peaks
 from parashock.forward.results import BatchResult, history_columns
-from parashock.functions import InputFunctions
+from parashock.functions import InputFunctions, area_interpolant, inflow_interpolant
 from parashock.options import ModelOptions
 from parashock.physics.dynamics import (
     MAX_INITIAL_PHASE_END,
@@ -65,9 +69,9 @@ class _Stack:
         self.grid = grid
         area = np.stack([f.area_ratio for f in functions], axis=1)
         inflow = np.stack([f.inflow_ratio for f in functions], axis=1)
-        self.area = CubicSpline(grid, area, axis=0)
+        self.area = area_interpolant(grid, area, axis=0)
         self.area_rate = self.area.derivative()
-        self.inflow = CubicSpline(grid, inflow, axis=0)
+        self.inflow = inflow_interpolant(grid, inflow, axis=0)
         self.a0 = area[0]
         self.a_max = area.max(axis=0)
 
@@ -390,6 +394,8 @@ class _Chunk:
             segments.append((kind, nodes, states))
         for k in np.flatnonzero(np.isfinite(stalled)):
             failures[int(k)] = f"the velocity fell to zero at T = {stalled[k]:.4g}"
+        for k, where in _non_finite(segments).items():
+            failures.setdefault(k, f"the state became non-finite at T = {where:.4g}")
         if self.options.initial_phase == "transit":
             for k in np.flatnonzero(t0 >= MAX_INITIAL_PHASE_END):
                 failures[int(k)] = f"T_0 = D0/(2 v_s t_f) reaches {t0[k]:.3g}: no inflation"
@@ -422,6 +428,8 @@ class _Chunk:
 
             evaluators.append(force_at)
         t_peak, f_max = segment_peaks(node_list, force_list, evaluators)
+        for k in np.flatnonzero(~np.isfinite(f_max)):
+            failures.setdefault(int(k), "the force history is not finite")
         # v at T = 1: the end of the inflation segment
         v_fill = segments[1][2][0, :, -1]
         result = {
@@ -489,6 +497,18 @@ class _Chunk:
             c["F"],
             tf[:, None],
         )
+
+
+def _non_finite(segments) -> dict[int, float]:
+    """Cases with a non-finite state at some node, and the first such T."""
+    first: dict[int, float] = {}
+    for _, nodes, states in segments:
+        bad = ~np.all(np.isfinite(states), axis=0)  # (n, K)
+        for k in np.flatnonzero(bad.any(axis=1)):
+            j = int(np.argmax(bad[k]))
+            T = nodes[j] if nodes.ndim == 1 else nodes[k, j]
+            first.setdefault(int(k), float(T))
+    return first
 
 
 def _stage_row(values, p):
@@ -583,7 +603,7 @@ def solve_batch(
     if n == 0:
         raise ConditionsError("expected at least one case, found none")
     if errors not in ("raise", "report"):
-        raise ValueError(f"errors: expected 'raise' or 'report', found {errors!r}")
+        raise OptionsError(f"errors: expected 'raise' or 'report', found {errors!r}")
     function_list, pair_of_case = _as_list(functions, n)
     stack = _Stack(function_list)
     imposed = imposed_filling_times(filling_time, conditions, options)
@@ -609,7 +629,8 @@ def solve_batch(
         stop = min(start + chunk_size, n)
         cases = Cases.from_conditions(conditions[start:stop], options)
         chunk = _Chunk(stack, pair_of_case[start:stop], cases, steps_per_interval)
-        # failed cases overflow quietly and are reported by name below
+        # a failing case may overflow: floating-point warnings are silenced here,
+        # and every case with a non-finite state or force is reported by name below
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if imposed is None:
                 tf, chunk_failures, evals = chunk.solve_filling_time(tol, max_iterations)

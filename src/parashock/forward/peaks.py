@@ -83,17 +83,19 @@ def segment_peaks(
     Returns
     -------
     tuple of numpy.ndarray
-        ``(T_peak, F_max)``, shape ``(n,)``.
+        ``(T_peak, F_max)``, shape ``(n,)``; NaN for a case whose force is not
+        finite at every node (the solvers report it as failed).
     """
     best_t = None
     best_f = None
     for t_nodes, f_nodes, evaluate in zip(nodes, forces, force_at, strict=True):
         n, k_count = f_nodes.shape
         rows = np.arange(n)
-        k = np.argmax(np.where(np.isfinite(f_nodes), f_nodes, -np.inf), axis=1)
+        finite = np.all(np.isfinite(f_nodes), axis=1)
+        k = np.argmax(np.where(finite[:, None], f_nodes, 0.0), axis=1)
         t_peak = t_nodes[rows, k]
         f_peak = f_nodes[rows, k]
-        interior = (k > 0) & (k < k_count - 1)
+        interior = finite & (k > 0) & (k < k_count - 1)
         if np.any(interior):
             # a node next to a zero-length (padding) interval is a segment end
             kc = np.clip(k, 1, k_count - 2)
@@ -116,9 +118,12 @@ def segment_peaks(
             t_peak[idx] = np.where(better, t_ref, t_peak[idx])
             f_peak[idx] = np.where(better, f_ref, f_peak[idx])
         if best_f is None:
-            best_t, best_f = t_peak, f_peak
+            best_t, best_f, broken = t_peak, f_peak, ~finite
         else:
             take = f_peak > best_f
             best_t = np.where(take, t_peak, best_t)
             best_f = np.where(take, f_peak, best_f)
-    return best_t, best_f
+            broken |= ~finite
+    # a case with any non-finite node force has no peak: NaN, never a finite
+    # maximum over the finite part of a broken history
+    return np.where(broken, np.nan, best_t), np.where(broken, np.nan, best_f)

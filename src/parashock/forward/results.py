@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from parashock.conditions import Conditions
+from parashock.exceptions import OptionsError
 from parashock.options import ModelOptions
 
 __all__ = ["ForwardResult", "BatchResult", "HISTORY_COLUMNS", "history_columns"]
@@ -134,7 +135,7 @@ class BatchResult:
     def history(self, i: int) -> pd.DataFrame:
         """The history of case ``i`` as a DataFrame (SI)."""
         if self.histories is None:
-            raise ValueError("the batch was solved with histories=False")
+            raise OptionsError("the batch was solved with histories=False")
         frame = pd.DataFrame({k: v[i] for k, v in self.histories.items()})
         # rows of NaN times pad cases with fewer nodes
         return frame[np.isfinite(frame["T"])].reset_index(drop=True)

@@ -179,8 +179,33 @@ class SingleBodyCase:
         return fun
 
     def integrate(self, kind, t_span, y0, tf, *, dense=False, events=()):
-        """Integrate one segment; a stalled load or a failed step is a SolverError."""
+        """Integrate one segment, piece by piece between the table's knots.
 
+        In ``prescribed_area`` mode the area interpolant is piecewise cubic with C1
+        joins at the knots of the table, so the right-hand side has kinks there; an
+        adaptive high-order method stepping across them shrinks its steps at each.
+        Integrating between knots keeps every piece smooth. (The inflow spline is
+        C2, and continuity mode takes the area from its state: one piece.) A
+        stalled load or a failed step is a :class:`SolverError`; a terminal event
+        in ``events`` ends the segment.
+        """
+        lo, hi = t_span
+        inner = []
+        if kind != OPEN and not self.continuity:  # continuity mode uses no area table
+            knots = self.functions.T
+            inner = knots[(knots > lo + 1e-12) & (knots < hi - 1e-12)]
+        bounds = np.concatenate([[lo], inner, [hi]])
+        pieces = []
+        y = np.asarray(y0, dtype=float)
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+            sol = self._integrate_piece(kind, (a, b), y, tf, dense, events)
+            pieces.append(sol)
+            if sol.status == 1:  # a terminal event of the caller's
+                break
+            y = sol.y[:, -1]
+        return _Pieces(pieces)
+
+    def _integrate_piece(self, kind, t_span, y0, tf, dense, events):
         def stalled(T, y):
             return y[0] - 1e-6 * self.conditions.snatch_velocity
 
@@ -395,3 +420,36 @@ class SingleBodyCase:
                 "filling_time_evaluations": iterations,
             },
         )
+
+
+class _Pieces:
+    """``solve_ivp`` solutions of consecutive pieces of a segment, seen as one.
+
+    Offers what the solvers use of a solution: ``y`` (states at the steps),
+    ``t_events`` (events of every piece), ``status`` (1 where a terminal event
+    ended it) and ``sol(T)``, the dense output of the piece that holds T.
+    """
+
+    def __init__(self, pieces):
+        self.pieces = pieces
+        self.y = np.concatenate([p.y for p in pieces], axis=1)
+        self.status = pieces[-1].status
+        count = len(pieces[0].t_events)
+        self.t_events = [
+            np.concatenate([p.t_events[k] for p in pieces]) for k in range(count)
+        ]
+        self._starts = np.array([p.t[0] for p in pieces])
+
+    def sol(self, T):
+        """States at T (scalar or array) from the dense output of each piece."""
+        T = np.asarray(T, dtype=float)
+        if len(self.pieces) == 1:
+            return self.pieces[0].sol(T)
+        which = np.clip(np.searchsorted(self._starts, T, side="right") - 1, 0, None)
+        if T.ndim == 0:
+            return self.pieces[int(which)].sol(T)
+        out = np.empty((self.y.shape[0], T.size))
+        for k in np.unique(which):
+            at = which == k
+            out[:, at] = self.pieces[k].sol(T[at])
+        return out

@@ -2,15 +2,12 @@
 
 from parashock.io.dataset import Dataset, read_dataset, write_dataset
 from parashock.io.hdf5 import read_hdf5, write_hdf5
-from parashock.io.records import (
-    TestMatrix,
+from parashock.io.matrix_csv import TestMatrix, parse_matrix, read_matrix, write_matrix
+from parashock.io.record_csv import (
     TestRecord,
     make_record,
-    parse_matrix,
     parse_record,
-    read_matrix,
     read_record,
-    write_matrix,
     write_record,
 )
 

@@ -14,15 +14,11 @@ from pathlib import Path
 
 from parashock.exceptions import FileFormatError, InputError, OutputError
 from parashock.io.atomic import check_not_input, write_files
+from parashock.io.csvtext import safe_name
 from parashock.io.hdf5 import is_hdf5_path, read_hdf5, write_hdf5
-from parashock.io.records import (
-    TestMatrix,
-    TestRecord,
-    format_matrix,
-    format_record,
-    read_csv_file,
-    safe_name,
-)
+from parashock.io.matrix_csv import TestMatrix, format_matrix
+from parashock.io.record_csv import TestRecord, format_record
+from parashock.io.records import read_csv_file
 
 __all__ = ["Dataset", "read_dataset", "write_dataset", "dataset_files"]
 

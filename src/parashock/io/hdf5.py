@@ -25,7 +25,8 @@ import numpy as np
 import pandas as pd
 
 from parashock.exceptions import FileFormatError
-from parashock.io.records import TestMatrix, TestRecord, _matrix_records
+from parashock.io.matrix_csv import TestMatrix, matrix_records
+from parashock.io.record_csv import TestRecord
 
 __all__ = ["HDF5_MAGIC", "read_hdf5", "write_hdf5", "is_hdf5_path"]
 
@@ -188,7 +189,7 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
                         cells[key] = pd.Series(np.asarray(data, dtype=float))
                 table = pd.DataFrame(cells)
                 matrix_source = where
-                rows = _matrix_records(
+                rows = matrix_records(
                     _attr_text(g.attrs["name"]),
                     columns,
                     table,

@@ -8,11 +8,12 @@ meridian arc ``k_a Dp`` plus the cone's slant. With ``s = Ls + D0/2 - k_a Dp``:
     V = (pi/12) [k_v Dp^3 + Dp^2 sqrt(s^2 - Dp^2/4) - d^2 sqrt(Ls^2 - d^2/4)]
                                                                      (Eqs. 8, 20)
 
-The ellipsoidal cap (``k_v = 0.661``, ``k_a = 0.665``; Sp_max = 0.420 S0) is the
-default; the hemispherical cap (``k_v = 1``, ``k_a = pi/4``) puts all the cloth in the
-cap at Sp = 4/pi^2 S0 = 0.405 S0, which is therefore its full-inflation area. The
-model is defined while the cap's arc fits in the cloth (s >= Ls), s >= Dp/2 and
-Ls >= d/2; outside that an input is a :class:`GeometryDomainError`.
+The ellipsoidal cap (``k_v = 0.661``, ``k_a = 0.665``, both from the paper's Eqs.
+20-21; Sp_max = 0.420 S0) is the default; the hemispherical cap (``k_v = 1``,
+``k_a = pi/4``) puts all the cloth in the cap at Sp = 4/pi^2 S0 = 0.405 S0, which is
+therefore its full-inflation area. The model is defined while the cap's arc fits in
+the cloth (s >= Ls), s >= Dp/2 and Ls >= d/2; outside that an input is a
+:class:`GeometryDomainError`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from functools import cached_property
 
 import numpy as np
 
-from parashock.exceptions import GeometryDomainError
+from parashock.exceptions import GeometryDomainError, OptionsError
 
 __all__ = [
     "Cap",
@@ -61,6 +62,10 @@ class Cap:
 
 
 ELLIPSOIDAL = Cap("ellipsoidal", 0.661, 0.665, 0.420)
+"""The paper's cap (Eqs. 20-21): k_v = 0.661 and k_a = 0.665 as printed there, and
+Sp_max = 0.420 S0 (Section IV). The meridian arc of a semi-ellipsoid whose volume
+coefficient is 0.661 (semi-axes Dp/2 and 0.661 Dp/2) is 0.659 Dp, not 0.665 Dp; the
+paper's value is kept, so that its published check values are reproduced."""
 HEMISPHERICAL = Cap("hemispherical", 1.0, math.pi / 4, 4 / math.pi**2)
 CAPS = {cap.name: cap for cap in (ELLIPSOIDAL, HEMISPHERICAL)}
 
@@ -72,7 +77,7 @@ def get_cap(cap: str | Cap) -> Cap:
     try:
         return CAPS[cap]
     except KeyError:
-        raise ValueError(
+        raise OptionsError(
             f"unknown cap '{cap}', expected one of {', '.join(CAPS)}"
         ) from None
 
@@ -84,9 +89,25 @@ def _shape(dp, d0, ls, cap: Cap, check: bool):
     if check:
         _check_domain(dp, d0, ls, s, cap)
     d = ls * dp / s
-    h_outer = np.sqrt(np.maximum(s**2 - dp**2 / 4, 0.0))
-    h_inner = np.sqrt(np.maximum(ls**2 - d**2 / 4, 0.0))
+    h_outer = _height(s**2 - dp**2 / 4, s)
+    h_inner = _height(ls**2 - d**2 / 4, ls)
     return dp, s, d, h_outer, h_inner
+
+
+_ROUND_OFF = 1e-12
+"""Relative size below which a negative squared height is round-off (taken as 0)."""
+
+
+def _height(squared, scale):
+    """sqrt(squared), 0 for round-off below zero, NaN outside the model's domain.
+
+    Solvers evaluate the geometry unchecked on their hot path; a state outside the
+    domain then gives NaN, which they report as a failed case, never a zero height.
+    """
+    squared = np.asarray(squared, dtype=float)
+    inside = squared >= -_ROUND_OFF * np.asarray(scale, dtype=float) ** 2
+    with np.errstate(invalid="ignore"):
+        return np.where(inside, np.sqrt(np.maximum(squared, 0.0)), np.nan)
 
 
 def _check_domain(dp, d0, ls, s, cap: Cap) -> None:

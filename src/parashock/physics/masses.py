@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from parashock.exceptions import OptionsError
+
 __all__ = [
     "APPARENT_MASS_MODELS",
     "APPARENT_MASS_FUNCTIONS",
@@ -170,7 +172,7 @@ def apparent_mass_eq17(area_ratio, area_rate, scale, dimensionless_time):
         ``(m_a, dm_a/dT)``. [kg]
     """
     if dimensionless_time is None:
-        raise ValueError("the 'linear' apparent mass (Eq. 17) needs the time T")
+        raise OptionsError("the 'linear' apparent mass (Eq. 17) needs the time T")
     t = np.asarray(dimensionless_time, dtype=float)
     growing = t <= 1.0
     t = np.minimum(t, 1.0)
@@ -223,7 +225,7 @@ def added_masses(
     try:
         apparent = APPARENT_MASS_FUNCTIONS[model]
     except KeyError:
-        raise ValueError(
+        raise OptionsError(
             f"unknown apparent-mass model '{model}', expected one of "
             f"{', '.join(APPARENT_MASS_MODELS)}"
         ) from None

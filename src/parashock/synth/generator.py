@@ -33,9 +33,14 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from parashock.conditions import DEFAULT_DRAG_COEFFICIENT
-from parashock.io.records import TestRecord, make_record
+from parashock.exceptions import OptionsError
+from parashock.io.record_csv import (
+    TestRecord,
+    make_record,
+)
 from parashock.physics.dynamics import knacke_filling_time
-from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY, from_si, unit_table
+from parashock.physics.geometry import ELLIPSOIDAL
+from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY
 
 __all__ = [
     "TRUTH",
@@ -52,12 +57,17 @@ __all__ = [
     "generate_record",
     "generate_dataset",
     "calibration",
-    "record_header",
-    "record_from_result",
 ]
 
 FT, LBF = FOOT, POUND_FORCE
 DEFAULT_SEED = 2026
+
+
+SNATCH_DRAG_COEFFICIENT = 0.75
+"""C_D0 of the full-open canopy on its nominal area that scales the snatch force at
+T = 0 (snatch force = ``snatch_fraction`` q_s C_D0 S0): the nominal C_D0 of a solid
+flat circular canopy, C_Dp Sp_max/S0 = 1.786 x 0.420 = 0.750 (METHOD, "Published
+facts"; Knacke's manual gives 0.75-0.80). [-]"""
 
 
 @dataclass(frozen=True)
@@ -396,7 +406,13 @@ def truth_run(
     single = solve(functions, conditions, options, t_eval=sample_times, rtol=rtol)
     if not lines:
         return single
-    q_full = 0.5 * conditions.air_density * conditions.snatch_velocity**2 * 0.75
+    # the snatch force as a fraction of the full-open drag q_s C_D0 S0
+    q_full = (
+        0.5
+        * conditions.air_density
+        * conditions.snatch_velocity**2
+        * SNATCH_DRAG_COEFFICIENT
+    )
     # the lines are rated for twice the opening force (of the single-body model)
     elastic = nylon_lines(
         conditions.nominal_diameter,
@@ -588,13 +604,13 @@ def generate_dataset(
     from pathlib import Path
 
     from parashock.io.atomic import write_files
-    from parashock.io.records import format_record
+    from parashock.io.record_csv import format_record
 
     out = Path(out)
     if only is not None:
         unknown = sorted(set(only) - {p.test_id for p in PLANS})
         if unknown:
-            raise ValueError(f"unknown test ids: {', '.join(unknown)}")
+            raise OptionsError(f"unknown test ids: {', '.join(unknown)}")
     # (index, plan, is a matrix row); the index keys the test's own random stream
     items = [
         (i, p, False) for i, p in enumerate(PLANS) if only is None or p.test_id in only
@@ -653,7 +669,10 @@ def calibration(truth_doc: dict) -> dict:
     heavy = [(by_id[i], p) for i, p in plans.items() if "heavy" in p.notes and i in by_id]
     n = [t["filling_time"] * p.velocity_fps / p.diameter_ft for t, p in heavy]
     n_rec = [t["filling_time_recorded"] * p.velocity_fps / p.diameter_ft for t, p in heavy]
-    cd0 = [t["draw"]["drag_coefficient"] * 0.420 for t in truth_doc["tests"]]
+    cd0 = [
+        t["draw"]["drag_coefficient"] * ELLIPSOIDAL.full_area_ratio
+        for t in truth_doc["tests"]
+    ]
     return {
         "test44_filling_time_truth": float(np.mean([t["filling_time"] for t in t44])),
         "test44_filling_time_recorded": float(
@@ -670,114 +689,3 @@ def calibration(truth_doc: dict) -> dict:
             float(max(cd0)),
         ),
     }
-
-
-def _q(value_si: float, kind: str, units: str) -> str:
-    unit = unit_table(units)[kind]
-    return f"{float(from_si(value_si, unit, kind))!r} {unit}".strip()
-
-
-def record_header(
-    conditions,
-    test_id: str,
-    *,
-    filling_time: float | None = None,
-    units: str = "imperial",
-    extra: dict[str, str] | None = None,
-) -> dict[str, str]:
-    """Header fields of a record for a case, every quantity with its unit.
-
-    Parameters
-    ----------
-    conditions : Conditions
-        The case.
-    test_id : str
-        The test's id.
-    filling_time : float, optional
-        The filling time to record (default the conditions'). [s]
-    units : {"imperial", "si"}, optional
-        Units to write.
-    extra : dict, optional
-        Further header keys (``parachute``, ``source``, ``notes``...), written first.
-
-    Returns
-    -------
-    dict of str to str
-    """
-    c = conditions
-    header = {"test_id": test_id, **(extra or {})}
-    header["nominal_diameter"] = _q(c.nominal_diameter, "length", units)
-    if c.suspension_line_length is not None:
-        header["suspension_line_length"] = _q(c.suspension_line_length, "length", units)
-    header["suspended_weight"] = _q(c.suspended_weight, "force", units)
-    if c.parachute_mass:
-        header["parachute_weight"] = _q(c.parachute_mass * STANDARD_GRAVITY, "force", units)
-    header["snatch_velocity"] = _q(c.snatch_velocity, "velocity", units)
-    if c.altitude is not None:
-        header["altitude"] = _q(c.altitude, "length", units)
-    else:
-        header["air_density"] = _q(c.air_density, "density", units)
-    tf = c.filling_time if filling_time is None else filling_time
-    if tf is not None:
-        header["filling_time"] = _q(tf, "time", units)
-    header["trajectory_angle"] = f"{math.degrees(c.trajectory_angle)!r} deg"
-    if c.trajectory != "free":
-        header["trajectory"] = c.trajectory
-    if c.load_drag_area:
-        header["load_drag_area"] = _q(c.load_drag_area, "area", units)
-    if c.drag_coefficient != DEFAULT_DRAG_COEFFICIENT:
-        header["drag_coefficient"] = repr(c.drag_coefficient)
-    return header
-
-
-def record_from_result(
-    result,
-    test_id: str,
-    *,
-    film_every: int = 10,
-    units: str = "imperial",
-    filling_time: float | None = None,
-    extra: dict[str, str] | None = None,
-) -> TestRecord:
-    """A noise-free record of a forward solution's history.
-
-    The force column is the history's force at every history time; the projected
-    area is given at every ``film_every``-th time only (empty cells between).
-
-    Parameters
-    ----------
-    result : ForwardResult
-        A forward solution (its history times become the record's times).
-    test_id : str
-        The record's test id.
-    film_every : int, optional
-        One area sample per this many force samples.
-    units : {"imperial", "si"}, optional
-        Units of the record.
-    filling_time : float, optional
-        Filling time to record (default the solution's). [s]
-    extra : dict, optional
-        Further header keys.
-
-    Returns
-    -------
-    TestRecord
-    """
-    h = result.history
-    table = unit_table(units)
-    t = h["t"].to_numpy()
-    force = from_si(h["force"].to_numpy(), table["force"], "force")
-    area = from_si(h["projected_area"].to_numpy(), table["area"], "area").copy()
-    film = np.zeros(t.size, dtype=bool)
-    film[::film_every] = True
-    area[~film] = np.nan
-    tf = result.filling_time if filling_time is None else filling_time
-    header = record_header(
-        result.conditions, test_id, filling_time=tf, units=units, extra=extra
-    )
-    columns = {
-        "time": ("s", t),
-        "force": (table["force"], force),
-        "projected_area": (table["area"], area),
-    }
-    return make_record(header, columns, source=test_id)

@@ -1,0 +1,158 @@
+"""What the record and matrix CSV formats share: column names, labels, cells, text.
+
+A column header carries its unit in brackets (``force [lbf]``); cells are written in
+their shortest round-trip form; a file must be UTF-8 text.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from pathlib import Path
+
+from parashock.exceptions import (
+    FileFormatError,
+    TableError,
+    UnitError,
+)
+
+__all__ = [
+    "RECORD_MAGIC",
+    "COLUMNS",
+    "COLUMN_ALIASES",
+    "format_number",
+    "safe_name",
+]
+
+RECORD_MAGIC = "# parashock record v1"
+
+
+#: Kind of quantity of each table column of a record.
+COLUMNS: dict[str, str] = {
+    "time": "time",
+    "force": "force",
+    "projected_area": "area",
+    "projected_diameter": "length",
+}
+
+
+#: Column names found in test reports, mapped to parashock's names.
+COLUMN_ALIASES: dict[str, str] = {
+    "time": "time",
+    "t": "time",
+    "force": "force",
+    "riser_force": "force",
+    "load": "force",
+    "projected_area": "projected_area",
+    "area": "projected_area",
+    "sp": "projected_area",
+    "projected_diameter": "projected_diameter",
+    "dp": "projected_diameter",
+}
+
+
+_LABEL = re.compile(r"^\s*([^\[\]]*?)\s*\[([^\[\]]*)\]\s*$")
+
+
+_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def format_number(value: float) -> str:
+    """Write a float in its shortest round-trip form; NaN as an empty cell."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return repr(float(value))
+
+
+def safe_name(text: str) -> str:
+    """Turn a test id into a file name stem (letters, digits, ``._-`` kept)."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", text.strip()).strip("._")
+    return stem or "test"
+
+
+def _check_text(raw: bytes, source: str) -> str:
+    nul = raw.find(b"\x00")
+    if nul >= 0:
+        raise FileFormatError(
+            f"expected a text (CSV) file, found binary data (NUL byte at offset {nul})",
+            source=source,
+        )
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(
+            f"expected UTF-8 text, found undecodable bytes at offset {exc.start}",
+            source=source,
+        ) from None
+
+
+def _read_text(path: Path) -> str:
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise FileFormatError("file not found", source=str(path)) from None
+    except IsADirectoryError:
+        raise FileFormatError(
+            "expected a file, found a directory", source=str(path)
+        ) from None
+    except OSError as exc:
+        raise FileFormatError(f"cannot read ({exc.strerror})", source=str(path)) from None
+    return _check_text(raw, str(path))
+
+
+def _split_row(line: str) -> list[str]:
+    if '"' in line:
+        return next(csv.reader([line]))
+    return line.split(",")
+
+
+def _parse_label(
+    label: str, source: str | None, line: int, *, allow_text: bool = False
+) -> tuple[str, str, str | None]:
+    """Split ``"force [lbf]"`` into ``(source_name, canonical_name, unit)``."""
+    match = _LABEL.match(label)
+    if match is None:
+        name = label.strip()
+        if allow_text:
+            return name, name, None
+        raise UnitError(
+            f"expected a column header 'name [unit]', found '{label.strip()}' with no unit",
+            source=source,
+            line=line,
+            field=name or "(empty)",
+        )
+    name = match.group(1)
+    if not name:
+        raise TableError(
+            f"expected a column name before '[{match.group(2)}]', found none",
+            source=source,
+            line=line,
+        )
+    return name, name, match.group(2)
+
+
+def _canonical_column(name: str) -> str:
+    key = name.strip().lower().replace(" ", "_")
+    return COLUMN_ALIASES.get(key, key)
+
+
+def _quote(cell: str) -> str:
+    if any(ch in cell for ch in ',"\n'):
+        return '"' + cell.replace('"', '""') + '"'
+    return cell
+
+
+def _check_extra_unit(unit: str, name: str, source, line) -> str:
+    """An extra column's unit must be one pint knows (its dimension is free)."""
+    from parashock.units import _parse_units
+
+    text = unit.strip()
+    if text:
+        try:
+            _parse_units(text)
+        except Exception:
+            raise UnitError(
+                f"unknown unit '{text}'", source=source, line=line, field=name
+            ) from None
+    return text

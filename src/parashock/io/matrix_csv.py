@@ -1,0 +1,281 @@
+"""Test matrices: plain CSV tables with one test per row, read and written.
+
+A test matrix holds published results that have no history: a ``test_id`` column and
+the record header keys as columns, any unit per column (``max_force [lbf]``), empty
+cells where a value is unknown.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from parashock.exceptions import (
+    MissingFieldError,
+    TableError,
+    UnitError,
+)
+from parashock.io.csvtext import (
+    _check_extra_unit,
+    _parse_label,
+    _quote,
+    _read_text,
+    _split_row,
+    format_number,
+)
+from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS, conditions_from_fields
+from parashock.io.record_csv import TestRecord
+from parashock.units import parse_unit
+
+__all__ = [
+    "matrix_records",
+    "TestMatrix",
+    "parse_matrix",
+    "read_matrix",
+    "format_matrix",
+    "write_matrix",
+]
+
+
+@dataclass(eq=False)
+class TestMatrix:
+    """A table of tests with one row per test and no histories.
+
+    Attributes
+    ----------
+    name : str
+        The matrix's name (its file stem).
+    columns : list of tuple
+        ``(key, label, unit)`` for every column, in order; ``unit`` is ``None`` for
+        text columns (``test_id``, ``parachute``...).
+    table : pandas.DataFrame
+        Cells: floats (NaN where empty) for quantities, strings for text.
+    records : list of TestRecord
+        One header-only record per row.
+    source : str or None
+        The file it was read from.
+    """
+
+    __test__ = False
+
+    name: str
+    columns: list[tuple[str, str, str | None]]
+    table: pd.DataFrame
+    records: list[TestRecord]
+    source: str | None = None
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, TestMatrix):
+            return NotImplemented
+        if self.name != other.name or self.columns != other.columns:
+            return False
+        for key, _, unit in self.columns:
+            a = self.table[key].to_numpy()
+            b = other.table[key].to_numpy()
+            if unit is None:
+                if [str(x) for x in a] != [str(x) for x in b]:
+                    return False
+            elif not np.array_equal(a.astype(float), b.astype(float), equal_nan=True):
+                return False
+        return True
+
+    __hash__ = None
+
+
+def matrix_records(
+    name: str, columns, table: pd.DataFrame, source: str | None, row_lines: list[int]
+) -> list[TestRecord]:
+    """One header-only record per row of a matrix table (for CSV and HDF5 readers)."""
+    records = []
+    for i in range(len(table)):
+        header: dict[str, str] = {}
+        for key, _, unit in columns:
+            value = table[key].iloc[i]
+            if unit is None:
+                text = str(value).strip()
+                if text:
+                    header[key] = text
+            elif not (isinstance(value, float) and math.isnan(value)):
+                header[key] = f"{format_number(float(value))} {unit}".strip()
+        line = row_lines[i]
+        lines = dict.fromkeys(header, line)
+        conditions = conditions_from_fields(header, source=source, lines=lines)
+        records.append(
+            TestRecord(
+                header=header,
+                table=None,
+                units={},
+                labels={},
+                conditions=conditions,
+                source=source,
+                lines=lines,
+            )
+        )
+    return records
+
+
+def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> TestMatrix:
+    """Read a test matrix from an open text buffer (see :func:`read_matrix`)."""
+    text = buffer if isinstance(buffer, str) else buffer.read()
+    lines = text.splitlines()
+    numbered = [
+        (i + 1, s) for i, s in enumerate(lines) if s.strip() and not s.startswith("#")
+    ]
+    if not numbered:
+        raise TableError("expected a test matrix table, found an empty file", source=source)
+    header_line, header_text = numbered[0]
+    columns: list[tuple[str, str, str | None]] = []
+    seen: set[str] = set()
+    for label in _split_row(header_text):
+        name_part, _, unit = _parse_label(label, source, header_line, allow_text=True)
+        key = name_part.strip().lower().replace(" ", "_")
+        if key in seen:
+            raise TableError(
+                f"expected each column once, found '{key}' twice",
+                source=source,
+                line=header_line,
+                field=key,
+            )
+        seen.add(key)
+        if key in TEXT_FIELDS:
+            if unit is not None:
+                raise UnitError(
+                    f"expected no unit for the text column '{key}', found '[{unit}]'",
+                    source=source,
+                    line=header_line,
+                    field=key,
+                )
+            columns.append((key, name_part, None))
+            continue
+        kind = QUANTITY_FIELDS.get(key)
+        if unit is None:
+            raise UnitError(
+                f"expected a column header '{name_part} [unit]', found no unit",
+                source=source,
+                line=header_line,
+                field=key,
+            )
+        unit = (
+            parse_unit(unit, kind, field=key, source=source, line=header_line)
+            if kind
+            else _check_extra_unit(unit, key, source, header_line)
+        )
+        columns.append((key, name_part, unit))
+    if "test_id" not in seen:
+        raise MissingFieldError(
+            "expected a 'test_id' column, found none",
+            source=source,
+            line=header_line,
+            field="test_id",
+        )
+    cells: dict[str, list] = {key: [] for key, _, _ in columns}
+    row_lines = []
+    for lineno, row_text in numbered[1:]:
+        row = _split_row(row_text)
+        if len(row) != len(columns):
+            raise TableError(
+                f"expected {len(columns)} comma-separated cells, found {len(row)}",
+                source=source,
+                line=lineno,
+            )
+        for (key, label, unit), cell in zip(columns, row, strict=True):
+            cell = cell.strip()
+            if unit is None:
+                cells[key].append(cell)
+                continue
+            if not cell:
+                cells[key].append(math.nan)
+                continue
+            try:
+                value = float(cell)
+            except ValueError:
+                raise TableError(
+                    f"expected a number, found '{cell}'",
+                    source=source,
+                    line=lineno,
+                    field=label,
+                ) from None
+            if not math.isfinite(value):
+                raise TableError(
+                    f"expected a finite number, found '{cell}'",
+                    source=source,
+                    line=lineno,
+                    field=label,
+                )
+            cells[key].append(value)
+        row_lines.append(lineno)
+    if not row_lines:
+        raise TableError(
+            "expected rows after the column header, found none",
+            source=source,
+            line=header_line,
+        )
+    table = pd.DataFrame(
+        {
+            key: pd.Series(cells[key], dtype=object if unit is None else float)
+            for key, _, unit in columns
+        }
+    )
+    ids = [str(x).strip() for x in table["test_id"]]
+    for k, test_id in enumerate(ids):
+        if not test_id:
+            raise MissingFieldError(
+                "expected a test_id in every row, found an empty cell",
+                source=source,
+                line=row_lines[k],
+                field="test_id",
+            )
+    stem = name or (Path(source).stem if source else "matrix")
+    records = matrix_records(stem, columns, table, source, row_lines)
+    return TestMatrix(
+        name=stem, columns=columns, table=table, records=records, source=source
+    )
+
+
+def read_matrix(path) -> TestMatrix:
+    """Read a test matrix CSV: one test per row, units in the column headers.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The matrix file.
+
+    Returns
+    -------
+    TestMatrix
+    """
+    path = Path(path)
+    return parse_matrix(_read_text(path), source=str(path))
+
+
+def format_matrix(matrix: TestMatrix) -> str:
+    """Write a test matrix as CSV text."""
+    out = io.StringIO()
+    out.write(
+        ",".join(
+            _quote(label if unit is None else f"{label} [{unit}]")
+            for _, label, unit in matrix.columns
+        )
+        + "\n"
+    )
+    for i in range(len(matrix.table)):
+        cells = []
+        for key, _, unit in matrix.columns:
+            value = matrix.table[key].iloc[i]
+            cells.append(
+                _quote(str(value)) if unit is None else format_number(float(value))
+            )
+        out.write(",".join(cells) + "\n")
+    return out.getvalue()
+
+
+def write_matrix(matrix: TestMatrix, path) -> Path:
+    """Write a test matrix to ``path`` as CSV, whole or not at all."""
+    from parashock.io.atomic import atomic_write_text
+
+    return atomic_write_text(Path(path), format_matrix(matrix))
