@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 import pytest
 
-from parashock.exceptions import FitError, FitWarning
+from parashock.exceptions import ExtractionError, FitWarning
 from parashock.extraction.areafit import fit_area
 
 
@@ -48,5 +48,5 @@ def test_overshoot_is_not_forced_monotone():
 
 
 def test_too_few_samples():
-    with pytest.raises(FitError, match="at least 5"):
+    with pytest.raises(ExtractionError, match="at least 5"):
         fit_area([0, 0.5, 1], [1, 2, 3])

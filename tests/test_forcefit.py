@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from parashock.exceptions import FitError
+from parashock.exceptions import ExtractionError
 from parashock.extraction.forcefit import fit_force
 
 TRUE = np.polynomial.Polynomial([200.0, 1500.0, -4000.0, 9000.0, -5000.0, -1500.0])
@@ -47,7 +47,7 @@ def test_fixed_degree_reproduces_a_polynomial_exactly():
 
 
 def test_too_few_samples():
-    with pytest.raises(FitError, match="samples"):
+    with pytest.raises(ExtractionError, match="samples"):
         fit_force([0, 0.5, 1.0], [1, 2, 3], "bic")
-    with pytest.raises(FitError, match="samples"):
+    with pytest.raises(ExtractionError, match="samples"):
         fit_force([0, 0.5, 1.0], [1, 2, 3], 4)

@@ -283,99 +283,116 @@ class _Parametrisation:
         return np.diff(params[: self.n_free], 2)
 
 
-def _fit(
-    mean_area,
-    mean_inflow,
-    records,
-    grid,
-    mode,
-    options,
-    *,
-    intervals,
-    smoothness,
-    closeness,
-    max_iterations,
-    steps_per_interval,
-    progress,
-):
-    targets = ForceTargets.from_records(records)
-    n_tests = len(targets.conditions)
-    param = _Parametrisation(
-        grid, intervals, mode == "prescribed_area", mean_area, mean_inflow
-    )
-    p0 = param.initial(mean_area, mean_inflow)
-    options = options.replace(mode=mode)
-    log_mean_inflow = np.log(np.maximum(mean_inflow, 1e-3))
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+class _FitProblem:
+    """The least-squares problem of the ``fit`` method: residuals and Jacobian.
 
-        bar = tqdm(total=max_iterations, desc="fit", unit="it")
+    Residuals: the normalised force-history and F_max misfit of every test
+    (:func:`force_misfit`), then the penalties (roughness, closeness to the mean).
+    The Jacobian is by forward differences, all perturbed parameter vectors solved
+    in one batch; it reuses the residuals of the point it starts from when the
+    optimiser has just evaluated them there.
+    """
 
-    def pairs_of(params_list):
+    step = 1e-4
+    """Forward-difference step in the (logarithmic) parameters. [-]"""
+
+    def __init__(self, param, targets, mean_area, mean_inflow, options, settings):
+        self.param = param
+        self.targets = targets
+        self.mean_area = mean_area
+        self.log_mean_inflow = np.log(np.maximum(mean_inflow, 1e-3))
+        self.options = options
+        self.smoothness = settings["smoothness"]
+        self.closeness = settings["closeness"]
+        self.steps_per_interval = settings["steps_per_interval"]
+        self.last_point = None
+        self.last_value = None
+        self.bar = None
+
+    def pairs_of(self, params_list) -> list[InputFunctions]:
+        """The function pairs of several parameter vectors."""
         out = []
         for p in params_list:
-            area, inflow = param.functions(p, mean_area)
-            area = np.maximum(area, 1e-6)
-            out.append(InputFunctions(grid, area, inflow))
+            area, inflow = self.param.functions(p, self.mean_area)
+            out.append(InputFunctions(self.param.grid, np.maximum(area, 1e-6), inflow))
         return out
 
-    def model_residuals(params_list):
-        """Force residuals of many parameter vectors, in one batch."""
-        pairs = pairs_of(params_list)
+    def model_residuals(self, params_list) -> np.ndarray:
+        """Force residuals of many parameter vectors (rows), in one batch."""
+        pairs = self.pairs_of(params_list)
+        targets = self.targets
         batch = _solve_pairs(
-            pairs, targets.conditions, options, steps_per_interval=steps_per_interval
+            pairs,
+            targets.conditions,
+            self.options,
+            steps_per_interval=self.steps_per_interval,
         )
-        index = np.tile(np.arange(n_tests), len(pairs))
+        index = np.tile(np.arange(len(targets.conditions)), len(pairs))
         history, peak = force_misfit(batch, targets, index)
         failed = ~np.isfinite(peak)
         # a failed case misses by F_max at every comparison time
         history[failed] = FAILED_CASE_DEVIATION / np.sqrt(history.shape[1])
         peak[failed] = FAILED_CASE_DEVIATION
-        res = np.concatenate(
+        return np.concatenate(
             [history.reshape(len(pairs), -1), peak.reshape(len(pairs), -1)], axis=1
         )
-        return res
 
-    def penalties(p):
-        _, inflow = param.functions(p, mean_area)
-        near = closeness * (np.log(inflow) - log_mean_inflow) / np.sqrt(grid.size)
-        parts = [smoothness * param.roughness(p), near]
+    def penalties(self, p) -> np.ndarray:
+        """Roughness of the parameters and closeness of log phi (and log a) to the mean."""
+        param, size = self.param, np.sqrt(self.param.grid.size)
+        area, inflow = param.functions(p, self.mean_area)
+        near = self.closeness * (np.log(inflow) - self.log_mean_inflow) / size
+        parts = [self.smoothness * param.roughness(p), near]
         if param.fit_area:
-            area, _ = param.functions(p, mean_area)
             # relative closeness: the small early areas matter as much as the large
-            parts.append(closeness * np.log(area / mean_area) / np.sqrt(grid.size))
+            parts.append(self.closeness * np.log(area / self.mean_area) / size)
         return np.concatenate(parts)
 
-    last = {}  # the residuals of the latest point, which the Jacobian starts from
+    def fun(self, p) -> np.ndarray:
+        """All residuals at p."""
+        self.last_point = p.copy()
+        self.last_value = np.concatenate([self.model_residuals([p])[0], self.penalties(p)])
+        return self.last_value
 
-    def fun(p):
-        last["point"] = p.copy()
-        last["value"] = np.concatenate([model_residuals([p])[0], penalties(p)])
-        return last["value"]
-
-    def jac(p):
-        h = 1e-4
+    def jac(self, p) -> np.ndarray:
+        """Forward-difference Jacobian at p."""
+        h = self.step
         steps = [p + h * np.eye(p.size)[k] for k in range(p.size)]
-        if "point" in last and np.array_equal(last["point"], p):
-            base, res = last["value"], model_residuals(steps)
+        if self.last_point is not None and np.array_equal(self.last_point, p):
+            base, res = self.last_value, self.model_residuals(steps)
         else:
-            res = model_residuals([p, *steps])
-            base, res = np.concatenate([res[0], penalties(p)]), res[1:]
-        columns = []
-        for k in range(p.size):
-            shifted = np.concatenate([res[k], penalties(steps[k])])
-            columns.append((shifted - base) / h)
-        if bar is not None:
-            bar.update(1)
+            res = self.model_residuals([p, *steps])
+            base, res = np.concatenate([res[0], self.penalties(p)]), res[1:]
+        columns = [
+            (np.concatenate([res[k], self.penalties(steps[k])]) - base) / h
+            for k in range(p.size)
+        ]
+        if self.bar is not None:
+            self.bar.update(1)
         return np.array(columns).T
 
-    start = fun(p0)
+
+def _fit(mean_area, mean_inflow, records, grid, mode, options, settings):
+    """The ``fit`` pair: least squares over all force histories (trust region)."""
+    targets = ForceTargets.from_records(records)
+    param = _Parametrisation(
+        grid, settings["intervals"], mode == "prescribed_area", mean_area, mean_inflow
+    )
+    problem = _FitProblem(
+        param, targets, mean_area, mean_inflow, options.replace(mode=mode), settings
+    )
+    p0 = param.initial(mean_area, mean_inflow)
+    max_iterations = settings["max_iterations"]
+    if settings["progress"]:
+        from tqdm.auto import tqdm
+
+        problem.bar = tqdm(total=max_iterations, desc="fit", unit="it")
+    start = problem.fun(p0)
     try:
         result = least_squares(
-            fun,
+            problem.fun,
             p0,
-            jac=jac,
+            jac=problem.jac,
             method="trf",
             max_nfev=max_iterations,
             x_scale="jac",
@@ -385,8 +402,8 @@ def _fit(
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise FitError(f"fit of the unique functions failed: {exc}") from None
     finally:
-        if bar is not None:
-            bar.close()
+        if problem.bar is not None:
+            problem.bar.close()
     if not np.all(np.isfinite(result.x)):
         raise FitError(f"fit of the unique functions failed: {result.message}")
     area, inflow = param.functions(result.x, mean_area)
@@ -397,9 +414,9 @@ def _fit(
         "status": int(result.status),
         "message": str(result.message),
         "parameters": result.x.tolist(),
-        "smoothness": smoothness,
-        "closeness": closeness,
-        "intervals": intervals,
+        "smoothness": settings["smoothness"],
+        "closeness": settings["closeness"],
+        "intervals": settings["intervals"],
     }
     return area, inflow, details
 
@@ -469,42 +486,18 @@ def derive(
     records = list(records) if records is not None else [e.record for e in extractions]
     tests = [e.test_id for e in extractions]
     area, inflow = _stack(extractions, grid)
-    mean_area, mean_inflow = area.mean(axis=0), inflow.mean(axis=0)
     extra = _spread(area, inflow)
-    details: dict = {}
-    if method == "mean":
-        pair_area, pair_inflow = mean_area, mean_inflow
-    elif method == "median":
-        pair_area, pair_inflow = np.median(area, axis=0), np.median(inflow, axis=0)
-    elif method == "select":
-        candidates = [(e.test_id, area[i], inflow[i]) for i, e in enumerate(extractions)]
-        candidates.append(("mean", mean_area, mean_inflow))
-        rms = _score_candidates(
-            [(a, p) for _, a, p in candidates], grid, records, options.replace(mode=mode)
-        )
-        best = int(np.argmin(rms))
-        details = {
-            "selected": candidates[best][0],
-            "candidates": {
-                name: float(r) for (name, _, _), r in zip(candidates, rms, strict=True)
-            },
-        }
-        _, pair_area, pair_inflow = candidates[best]
-    else:
-        pair_area, pair_inflow, details = _fit(
-            mean_area,
-            mean_inflow,
-            records,
-            grid,
-            mode,
-            options,
-            intervals=intervals,
-            smoothness=smoothness,
-            closeness=closeness,
-            max_iterations=max_iterations,
-            steps_per_interval=steps_per_interval,
-            progress=progress,
-        )
+    settings = {
+        "intervals": intervals,
+        "smoothness": smoothness,
+        "closeness": closeness,
+        "max_iterations": max_iterations,
+        "steps_per_interval": steps_per_interval,
+        "progress": progress,
+    }
+    pair_area, pair_inflow, details = _METHODS[method](
+        tests, area, inflow, grid, records, options.replace(mode=mode), settings
+    )
     from parashock import __version__
 
     metadata = {
@@ -522,6 +515,52 @@ def derive(
         metadata["selected"] = details["selected"]
     pair = _pair(grid, pair_area, pair_inflow, extra, metadata)
     return DerivedFunctions(pair, method, mode, tests, details)
+
+
+def _derive_mean(tests, area, inflow, grid, records, options, settings):
+    """Pointwise mean of the tests' functions."""
+    return area.mean(axis=0), inflow.mean(axis=0), {}
+
+
+def _derive_median(tests, area, inflow, grid, records, options, settings):
+    """Pointwise median of the tests' functions."""
+    return np.median(area, axis=0), np.median(inflow, axis=0), {}
+
+
+def _derive_select(tests, area, inflow, grid, records, options, settings):
+    """The paper's way: the candidate pair with the least RMS F_max deviation."""
+    candidates = [(t, area[i], inflow[i]) for i, t in enumerate(tests)]
+    candidates.append(("mean", area.mean(axis=0), inflow.mean(axis=0)))
+    rms = _score_candidates([(a, p) for _, a, p in candidates], grid, records, options)
+    best = int(np.argmin(rms))
+    details = {
+        "selected": candidates[best][0],
+        "candidates": {
+            name: float(r) for (name, _, _), r in zip(candidates, rms, strict=True)
+        },
+    }
+    return candidates[best][1], candidates[best][2], details
+
+
+def _derive_fit(tests, area, inflow, grid, records, options, settings):
+    """The pair fitted to all force histories (see :class:`_FitProblem`)."""
+    return _fit(
+        area.mean(axis=0),
+        inflow.mean(axis=0),
+        records,
+        grid,
+        options.mode,
+        options,
+        settings,
+    )
+
+
+_METHODS = {
+    "mean": _derive_mean,
+    "median": _derive_median,
+    "select": _derive_select,
+    "fit": _derive_fit,
+}
 
 
 def _score_candidates(candidates, grid, records, options) -> np.ndarray:

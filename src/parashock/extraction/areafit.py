@@ -29,7 +29,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 from scipy.optimize import lsq_linear
 
-from parashock.exceptions import FitError, FitWarning, OptionsError
+from parashock.exceptions import ExtractionError, FitError, FitWarning, OptionsError
 
 __all__ = ["AreaFit", "fit_area", "EXACT_SAMPLES_RMS", "GCV_PENALTY_WEIGHTS"]
 
@@ -211,7 +211,7 @@ def fit_area(
     t, y = t[keep], y[keep]
     n = t.size
     if n < 5:
-        raise FitError(f"expected at least 5 projected-area samples, found {n}")
+        raise ExtractionError(f"expected at least 5 projected-area samples, found {n}")
     if scale not in ("log", "linear"):
         raise OptionsError(f"scale: expected 'log' or 'linear', found {scale!r}")
     lo, hi = domain if domain is not None else (float(t.min()), float(t.max()))

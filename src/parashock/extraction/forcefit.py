@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.polynomial import Chebyshev
 
-from parashock.exceptions import FitError, OptionsError
+from parashock.exceptions import ExtractionError, FitError, OptionsError
 
 __all__ = ["ForceFit", "fit_force", "DEGREE_CRITERIA"]
 
@@ -122,7 +122,9 @@ def fit_force(
         domain = (float(t.min()), float(t.max())) if n else (0.0, 1.0)
     if isinstance(degree, int | np.integer):
         if n < degree + 2:
-            raise FitError(f"expected more than {degree + 1} force samples, found {n}")
+            raise ExtractionError(
+                f"expected more than {degree + 1} force samples, found {n}"
+            )
         poly = _fit(t, f, int(degree), domain)
         rms = float(np.sqrt(np.mean((poly(t) - f) ** 2)))
         return ForceFit(poly, int(degree), rms, "fixed", n, domain)
@@ -132,7 +134,7 @@ def fit_force(
         )
     top = min(max_degree, n // 3 - 1)
     if top < min_degree:
-        raise FitError(
+        raise ExtractionError(
             f"expected at least {3 * (min_degree + 1)} force samples to choose a degree, "
             f"found {n}"
         )

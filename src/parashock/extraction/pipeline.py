@@ -174,21 +174,32 @@ def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> For
     t_force, f_force = record.force_trace()
     T_force = t_force / tf
     inside = T_force <= 1.0 + 1e-12
-    return fit_force(
-        T_force[inside], f_force[inside], degree, max_degree=max_degree, domain=(0.0, 1.0)
-    )
+    try:
+        return fit_force(
+            T_force[inside],
+            f_force[inside],
+            degree,
+            max_degree=max_degree,
+            domain=(0.0, 1.0),
+        )
+    except ExtractionError as exc:
+        label = f"record '{record.test_id}' ({record.source})"
+        raise ExtractionError(f"{label}: force fit: {exc}") from None
 
 
 def _fit_area_history(record: TestRecord, tf: float, max_start, monotone, label):
     """Step 3: the area fit Sp(T), and a(T) = Sp/Sp(1) with its derivative."""
     T_area, sp = _area_samples(record, tf, max_start)
-    area_fit = fit_area(
-        T_area,
-        sp,
-        monotone=monotone,
-        domain=(0.0, max(1.0, float(T_area.max()))),
-        break_at=1.0,
-    )
+    try:
+        area_fit = fit_area(
+            T_area,
+            sp,
+            monotone=monotone,
+            domain=(0.0, max(1.0, float(T_area.max()))),
+            break_at=1.0,
+        )
+    except ExtractionError as exc:
+        raise ExtractionError(f"{label}: area fit: {exc}") from None
     sp_full = float(area_fit(1.0))
     if not sp_full > 0:
         raise ExtractionError(f"{label}: the area fit at T = 1 is not positive")
@@ -334,10 +345,11 @@ def extract(
     label = f"record '{record.test_id}' ({record.source})"
     tf = _checked_filling_time(record, label)
     grid = _checked_grid(grid)
-    force_fit = _fit_force_history(record, tf, force_degree, max_degree)
+    # the film is checked first: a force-only record is told so, not a fit's complaint
     area_fit, area, area_rate = _fit_area_history(
         record, tf, max_area_start, area_monotone, label
     )
+    force_fit = _fit_force_history(record, tf, force_degree, max_degree)
     v_grid = _velocity_grid(grid, blend_below)
     vel = impulse_velocity(
         v_grid,
