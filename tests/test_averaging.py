@@ -12,6 +12,9 @@ import pytest
 
 from parashock.averaging import METHODS, ForceTargets, derive, spread
 from parashock.extraction import extract
+from parashock.forward.batch import solve_batch
+from parashock.functions import InputFunctions
+from parashock.options import ModelOptions
 from parashock.synth.generator import PLANS, TRUTH, Draw, generate_record, truth_inflow
 from parashock.validation import validate
 
@@ -56,10 +59,11 @@ def test_clean_extractions_match_the_generating_inflow(clean):
     for e in clean:
         T = e.table["T"].to_numpy()
         late = T >= T_B
-        error = np.max(
-            np.abs(e.table["inflow_ratio"].to_numpy()[late] - central_inflow(T[late]))
-        )
-        assert error < 0.03, e.test_id
+        truth = central_inflow(T[late])
+        # relative: phi falls to ~0.15 at T = 1, where an absolute bound says little;
+        # 5 % is the budget of fitting noise-free samples (force and film)
+        error = np.max(np.abs(e.table["inflow_ratio"].to_numpy()[late] / truth - 1))
+        assert error < 0.05, e.test_id
 
 
 @pytest.fixture(scope="module")
@@ -77,8 +81,8 @@ def test_every_method_recovers_the_generating_inflow(derived):
     for name, d in derived.items():
         f = d.functions
         late = f.T >= T_B
-        error = np.max(np.abs(f.inflow_ratio[late] - central_inflow(f.T[late])))
-        assert error < 0.03, name
+        error = np.max(np.abs(f.inflow_ratio[late] / central_inflow(f.T[late]) - 1))
+        assert error < 0.05, name
         assert f.area_ratio[-1] == 1.0 and np.all(f.area_ratio > 0)
 
 
@@ -101,21 +105,63 @@ def test_continuity_mode_predicts_every_clean_test_within_one_percent(clean, der
 
 def test_select_picks_the_best_candidate(clean, derived):
     d = derived["select-continuity"]
-    rms = d.details["candidates"]
+    records = [e.record for e in clean]
+    candidates = {e.test_id: e.functions() for e in clean}
+    candidates["mean"] = derived["mean"].functions
+    assert set(d.details["candidates"]) == set(candidates)
+    # every candidate's RMS F_max deviation, measured by validation on its own
+    rms = {}
+    for name, pair in candidates.items():
+        deviation = validate(pair, records, modes=("continuity",)).table
+        rms[name] = np.sqrt(np.mean((deviation["continuity:deviation"] / 100) ** 2))
+        assert d.details["candidates"][name] == pytest.approx(rms[name], rel=1e-9)
     assert d.details["selected"] == min(rms, key=rms.get)
-    assert set(rms) == {e.test_id for e in clean} | {"mean"}
 
 
-def test_fit_reduces_the_misfit_it_minimises(derived):
+def test_fit_improves_the_history_misfit_over_its_start(clean, derived):
+    # the fit starts from its spline closest to the mean pair and minimises the
+    # force-history misfit plus its penalties; validation, an evaluation of its
+    # own, checks the result against the histories
+    records = [e.record for e in clean]
+    nrmse = {}
     for mode in ("prescribed_area", "continuity"):
-        details = derived[f"fit-{mode}"].details
-        assert details["cost_end"] <= details["cost_start"]
+        d = derived[f"fit-{mode}"]
+        first = InputFunctions(
+            d.functions.T, d.details["start_area"], d.details["start_inflow"]
+        )
+        column = f"{mode}:history_nrmse"
+        start = validate(first, records, modes=(mode,)).table[column].mean()
+        end = validate(d.functions, records, modes=(mode,)).table[column].mean()
+        nrmse[mode] = (start, end)
+    # prescribed area: the mean pair misses the clean histories (each test's area
+    # history differs), and the fit brings them closer
+    start, end = nrmse["prescribed_area"]
+    assert end < start
+    # continuity: the start is within 0.1 % of the clean histories already; there
+    # the penalties outweigh the misfit and the fit trades a little of it for
+    # smoothness, staying within 1 % of F_max (RMS over the history)
+    start, end = nrmse["continuity"]
+    assert start < 1e-3 and end < 1e-2
+
+
+def test_prescribed_area_mode_reproduces_each_clean_test_from_its_own_pair(clean):
+    # a test's own pair in the paper's mode, t_f from the continuity integral with
+    # the test's own phi: its filling time and peak come back (the extraction is
+    # exact up to the fits of noise-free samples: 1 %)
+    for e in clean:
+        c = e.conditions.replace(filling_time=None)
+        res = solve_batch(e.functions(), [c], ModelOptions(mode="prescribed_area"))
+        assert res.filling_time[0] == pytest.approx(e.conditions.filling_time, rel=0.01)
+        assert res.max_force[0] == pytest.approx(e.record.max_force, rel=0.01), e.test_id
 
 
 def test_spread_and_provenance(clean, derived):
     f = derived["mean"].functions
     s = spread(clean)
-    np.testing.assert_allclose(f.extra["inflow_ratio_std"], s["inflow_ratio_std"])
+    # the tests' spread, computed here from their tables
+    phi = np.array([e.table["inflow_ratio"].to_numpy() for e in clean])
+    np.testing.assert_allclose(f.extra["inflow_ratio_std"], phi.std(axis=0, ddof=1))
+    np.testing.assert_allclose(s["inflow_ratio_min"], phi.min(axis=0))
     assert np.all(s["area_ratio_min"] <= f.area_ratio + 1e-12)
     assert np.all(f.area_ratio <= s["area_ratio_max"] + 1e-12)
     assert f.metadata["method"] == "mean"

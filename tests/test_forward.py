@@ -162,10 +162,11 @@ def test_summary_quantities(truth_pair, usaf44):
     h = res.history
     assert res.max_force == pytest.approx(h["force"].max(), rel=1e-3)
     assert res.max_force >= h["force"].max()
-    g = CanopyGeometry(usaf44.nominal_diameter)
+    # METHOD: C_k = F_max / (0.5 rho v_s^2 C_Dp Sp_max), Sp_max = 0.420 pi D0^2 / 4
+    sp_max = 0.420 * np.pi * usaf44.nominal_diameter**2 / 4
     q = 0.5 * usaf44.air_density * usaf44.snatch_velocity**2
     assert res.opening_force_factor == pytest.approx(
-        res.max_force / (q * 1.786 * g.max_projected_area), rel=1e-12
+        res.max_force / (q * 1.786 * sp_max), rel=1e-12
     )
     assert res.velocity_at_fill == pytest.approx(
         np.interp(1.0, h["T"], h["velocity"]), rel=1e-9
@@ -182,17 +183,42 @@ def test_summary_quantities(truth_pair, usaf44):
     }
 
 
-def test_options_change_the_answer(truth_pair, usaf44):
-    base = solve(truth_pair, usaf44).max_force
-    for options in (
-        ModelOptions(apparent_mass="full"),
-        ModelOptions(apparent_mass="linear"),
-        ModelOptions(initial_phase="transit"),
-        ModelOptions(initial_drag_area=2.0),
-        ModelOptions(gravity=False),
-        ModelOptions(cap="hemispherical"),
+def test_each_option_reaches_the_solver(truth_pair, usaf44):
+    """Each option changes the quantity it defines, by its own formula."""
+    c = usaf44
+    T0 = 0.15
+    geometry = CanopyGeometry(c.nominal_diameter)
+    vmax = geometry.max_volume
+    for model, expected in (
+        ("full", lambda a, T: 0.375 * c.air_density * vmax * a),  # Eq. 19, m_i full
+        ("linear", lambda a, T: 0.375 * T * c.air_density * vmax * a**1.5),  # Eq. 17
     ):
-        assert solve(truth_pair, usaf44, options).max_force != pytest.approx(base, rel=1e-4)
+        h = solve(truth_pair, c, ModelOptions(apparent_mass=model)).history
+        inflating = (h["T"] > T0 + 1e-9) & (h["T"] < 1 - 1e-9)
+        a = (
+            h["projected_area"][inflating]
+            / CanopyGeometry(c.nominal_diameter).max_projected_area
+        )
+        np.testing.assert_allclose(
+            h["apparent_mass"][inflating], expected(a, h["T"][inflating]), rtol=1e-9
+        )
+    # transit rule: T_0 = D0 / (2 v_s t_f)
+    res = solve(truth_pair, c, ModelOptions(initial_phase="transit"))
+    assert res.initial_phase_end == pytest.approx(
+        c.nominal_diameter / (2 * c.snatch_velocity * res.filling_time), rel=1e-12
+    )
+    # a stretched-out drag area of 2 m^2: in the initial phase F = m_l q 2 / (m_l + m_p)
+    h = solve(truth_pair, c, ModelOptions(initial_drag_area=2.0)).history
+    early = (h["T"] > 0.01) & (h["T"] < T0 - 0.01)
+    q = 0.5 * c.air_density * h["velocity"][early] ** 2
+    np.testing.assert_allclose(h["force"][early], q * 2.0, rtol=1e-9)
+    # no gravity: the path stays straight
+    h = solve(truth_pair, c, ModelOptions(gravity=False)).history
+    np.testing.assert_allclose(h["trajectory_angle"], c.trajectory_angle, rtol=1e-12)
+    # hemispherical cap: Sp_max = 4/pi^2 S0
+    h = solve(truth_pair, c, ModelOptions(cap="hemispherical")).history
+    s0 = np.pi * c.nominal_diameter**2 / 4
+    assert h["projected_area"].iloc[-1] == pytest.approx(4 / np.pi**2 * s0, rel=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -112,7 +112,17 @@ def test_recorded_filling_time_is_the_truth_measured(dataset, truth):
         t = by_id[record.test_id]
         assert record.conditions.filling_time == pytest.approx(t["filling_time"], rel=0.05)
         assert math.isclose(record.conditions.filling_time, t["filling_time_recorded"])
-        # the measured peak is the true peak within the noise and the filter
-        assert record.max_force == pytest.approx(
-            t["max_force_lbf"] * 4.4482216152605, rel=0.1
-        )
+    # the measured peak is the true peak within the noise and the filter: white
+    # noise of at most 1.5 % of the peak through a low-pass at fs/5 leaves ~1 %
+    # (sigma), whose largest sample near the peak is a few sigma: 3 % RMS over the
+    # records; single light-load records, whose sharp snatch peak the filter
+    # attenuates, reach more (a 10 % bound)
+    deviation = np.array(
+        [
+            record.max_force / (by_id[record.test_id]["max_force_lbf"] * 4.4482216152605)
+            - 1
+            for record in dataset.records
+        ]
+    )
+    assert np.sqrt(np.mean(deviation**2)) <= 0.03
+    assert np.max(np.abs(deviation)) <= 0.10

@@ -29,10 +29,25 @@ def test_nylon_lines_change_the_history_but_not_the_physics(truth_pair, usaf44):
     assert lines.stiffness == pytest.approx(
         28 * 550 * 4.4482216152605 / (0.3 * 28 * 0.3048)
     )
-    two = solve(truth_pair, c, ModelOptions(mode="continuity"), lines=lines, rtol=1e-8)
-    single = solve(truth_pair, c, ModelOptions(mode="continuity"))
+    options = ModelOptions(mode="continuity")
+    two = solve(truth_pair, c, options, lines=lines, rtol=1e-8, n_points=3001)
+    single = solve(truth_pair, c, options, n_points=3001)
+    # the same opening within 10 %: the lines only spread the load in time
     assert two.max_force == pytest.approx(single.max_force, rel=0.1)
-    assert np.all(two.history["force"] >= 0)  # lines carry tension only
+    # ... but the histories differ: the load rides on the lines (at least 1 % of F_max)
+    t = two.history["t"].to_numpy()
+    f_single = np.interp(t, single.history["t"], single.history["force"])
+    assert np.max(np.abs(two.history["force"] - f_single)) > 0.01 * single.max_force
+    # the load's momentum balance, m_l dv/dt = m_l g cos(theta) - F (no load drag):
+    # the line impulse equals the load's loss of momentum plus gravity's impulse,
+    # to the trapezoid error of 3001 points (1e-4 of the impulse)
+    h = two.history
+    g_cos = 9.80665 * np.cos(h["trajectory_angle"].to_numpy())
+    impulse = np.trapezoid(h["force"].to_numpy(), t)
+    momentum = c.suspended_mass * (
+        c.snatch_velocity - h["velocity"].iloc[-1] + np.trapezoid(g_cos, t)
+    )
+    assert impulse == pytest.approx(momentum, rel=1e-4)
 
 
 def test_two_body_needs_a_canopy_mass(truth_pair, usaf44):

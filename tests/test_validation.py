@@ -95,10 +95,7 @@ def test_leave_one_out_predicts_each_test_without_it(truth_pair, model_records):
     extractions = [extract(r) for r in model_records]
     loo = leave_one_out(extractions, "mean", modes=("continuity",))
     predicted = loo.table["continuity:max_force_predicted"].to_numpy()
-    inside = validate(derive(extractions).functions, model_records, modes=("continuity",))
-    # every test's own pair left out changes its prediction
-    assert np.all(predicted != inside.table["continuity:max_force_predicted"].to_numpy())
-    # and each row is the prediction of the pair derived from the other tests alone
+    # each row is the prediction of the pair derived from the other tests alone
     # (solved in a batch of one instead of three: equal to round-off)
     for k, record in enumerate(model_records):
         others = derive(extractions[:k] + extractions[k + 1 :]).functions

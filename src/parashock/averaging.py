@@ -407,7 +407,10 @@ def _fit(mean_area, mean_inflow, records, grid, mode, options, settings):
     if not np.all(np.isfinite(result.x)):
         raise FitError(f"fit of the unique functions failed: {result.message}")
     area, inflow = param.functions(result.x, mean_area)
+    start_area, start_inflow = param.functions(p0, mean_area)
     details = {
+        "start_area": start_area,
+        "start_inflow": start_inflow,
         "cost_start": float(0.5 * np.sum(start**2)),
         "cost_end": float(result.cost),
         "evaluations": int(result.nfev),
