@@ -149,6 +149,7 @@ def test_validate_and_predict_use_the_shipped_tables(small, tmp_path, capsys):
     assert str(SHIPPED_FUNCTIONS["prescribed_area"]) in capsys.readouterr().out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", list(SHIPPED_FUNCTIONS))
 def test_shipped_tables_regenerate(mode, tmp_path):
     """The shipped table is what its documented command makes from the dataset."""

@@ -24,6 +24,7 @@ def truth():
     return json.loads((DATASET / "truth.json").read_text())
 
 
+@pytest.mark.slow
 def test_regeneration_is_byte_for_byte(tmp_path):
     # a wind-tunnel model, a test-44 repeat and a heavy-load drop
     ids = ["003ft-0.5lb-070fps-B", "028ft-439lb-225fps-C", "012ft-2000lb-300fps-A"]

@@ -1,14 +1,15 @@
-"""Shared plotting helpers: a headless backend and unit scaling of axes."""
+"""Shared plotting helpers: unit scaling of axes, whole-file saving.
+
+The library never chooses a matplotlib backend: in a notebook the figures show
+inline; the command line, which only writes files, asks for the headless ``Agg``
+backend itself (unless ``MPLBACKEND`` says otherwise).
+"""
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
 
-matplotlib.use("Agg")  # figures are written to files; no display is needed
-
-import matplotlib.pyplot as plt  # noqa: E402
-
-from parashock.units import from_si, unit_table  # noqa: E402
+from parashock.units import from_si, unit_table
 
 __all__ = ["plt", "unit_of", "scaled", "save", "finish"]
 
