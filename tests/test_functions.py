@@ -69,3 +69,23 @@ def test_malformed_table_text():
         parse_functions("T,area_ratio,inflow_ratio\n0,1,1\n", source="x")
     with pytest.raises(FunctionTableError, match="inflow_ratio"):
         parse_functions("# parashock functions v1\nT,area_ratio\n0,1\n1,1\n", source="x")
+
+
+def test_area_interpolant_keeps_a_monotone_table_monotone():
+    # a fill that ramps and then stops: a C2 cubic spline overshoots at the corners
+    a = 0.05 + 0.95 * np.clip((T - 0.2) / 0.3, 0.0, 1.0)
+    fine = np.linspace(0, 1, 4001)
+    from scipy.interpolate import CubicSpline
+
+    assert CubicSpline(T, a).derivative()(fine).min() < -0.1  # the case is real
+    f = pair(area_ratio=a)
+    np.testing.assert_allclose(f.area(T), a, rtol=0, atol=1e-15)  # through the table
+    assert f.area_rate(fine).min() >= 0.0
+    assert np.all(np.diff(f.area(fine)) >= -1e-15)
+    # da/dT is the interpolant's own: central differences agree to O(h^2) away
+    # from the knots (where the interpolant is C1, the second derivative jumps)
+    h = 1e-6
+    off_knots = np.min(np.abs(fine[:, None] - T[None, :]), axis=1) > 10 * h
+    inner = fine[off_knots]
+    central = (f.area(inner + h) - f.area(inner - h)) / (2 * h)
+    np.testing.assert_allclose(f.area_rate(inner), central, atol=1e-5)

@@ -110,3 +110,13 @@ def test_functions_agree_with_class():
 def test_outside_the_domain_is_an_error(dp):
     with pytest.raises(GeometryDomainError, match="found Dp"):
         CanopyGeometry(1.0).volume(dp)
+
+
+def test_unchecked_evaluation_outside_the_domain_is_nan_not_zero():
+    # solvers evaluate unchecked; beyond s >= Dp/2 (Dp > 1.2876 D0 for D0 = Ls = 1)
+    # the cone's height is imaginary: NaN, never a clamped zero height
+    g = CanopyGeometry(1.0)
+    d, s_in, volume, dvolume = g.evaluate(np.array([0.5, 1.4]), check=False)
+    assert np.isfinite(volume[0]) and np.isnan(volume[1])
+    with pytest.raises(GeometryDomainError):
+        g.evaluate(1.4)

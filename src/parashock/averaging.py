@@ -241,30 +241,31 @@ class _Parametrisation:
     def __init__(self, grid, intervals: int, fit_area: bool, mean_area, mean_inflow):
         self.grid = grid
         inner = np.linspace(0, 1, intervals + 1)
-        self.knots = np.concatenate([[0.0] * 3, inner, [1.0] * 3])
-        self.n_coef = len(self.knots) - 4
-        self.basis = BSpline.design_matrix(grid, self.knots, 3).toarray()
+        knots = np.concatenate([[0.0] * 3, inner, [1.0] * 3])
+        self.n_coef = len(knots) - 4
+        self.basis = BSpline.design_matrix(grid, knots, 3).toarray()
         self.fit_area = fit_area
+        self.mean_area = mean_area
         self.initial_area = float(mean_area[0])
         self.mean_inflow = mean_inflow
         s = np.clip(grid / INFLOW_LEVEL_RAMP, 0.0, 1.0)
         self.level_weight = s * s * (3 - 2 * s)
         # free spline coefficients: all but the first (fixed by a(0) or phi(0) = 1)
         self.n_free = self.n_coef - 1
-        self.n_params = self.n_free + (1 if fit_area else 0)
 
-    def functions(self, params, area_fixed):
-        """(a, phi) on the grid for the parameters."""
+    def functions(self, params):
+        """(a, phi) on the grid for the parameters (continuity: a is the mean's)."""
         if not self.fit_area:
-            return area_fixed, np.exp(self.basis[:, 1:] @ params)
+            return self.mean_area, np.exp(self.basis[:, 1:] @ params)
         coef = np.concatenate([[0.0], np.cumsum(np.exp(params[: self.n_free]))])
         raw = self.basis @ coef
         a0 = self.initial_area
         area = a0 + (1.0 - a0) * raw / raw[-1]
         return area, self.mean_inflow * np.exp(params[self.n_free] * self.level_weight)
 
-    def initial(self, area, inflow):
-        """Parameters whose functions are closest to (area, inflow) in least squares."""
+    def initial(self):
+        """Parameters whose functions are closest to the mean pair in least squares."""
+        area, inflow = self.mean_area, self.mean_inflow
         if not self.fit_area:
             log_phi = np.log(np.maximum(inflow, 1e-3))
             return np.linalg.lstsq(self.basis[:, 1:], log_phi, rcond=None)[0]
@@ -296,11 +297,10 @@ class _FitProblem:
     step = 1e-4
     """Forward-difference step in the (logarithmic) parameters. [-]"""
 
-    def __init__(self, param, targets, mean_area, mean_inflow, options, settings):
+    def __init__(self, param, targets, options, settings):
         self.param = param
         self.targets = targets
-        self.mean_area = mean_area
-        self.log_mean_inflow = np.log(np.maximum(mean_inflow, 1e-3))
+        self.log_mean_inflow = np.log(np.maximum(param.mean_inflow, 1e-3))
         self.options = options
         self.smoothness = settings["smoothness"]
         self.closeness = settings["closeness"]
@@ -313,7 +313,7 @@ class _FitProblem:
         """The function pairs of several parameter vectors."""
         out = []
         for p in params_list:
-            area, inflow = self.param.functions(p, self.mean_area)
+            area, inflow = self.param.functions(p)
             out.append(InputFunctions(self.param.grid, np.maximum(area, 1e-6), inflow))
         return out
 
@@ -340,16 +340,18 @@ class _FitProblem:
     def penalties(self, p) -> np.ndarray:
         """Roughness of the parameters and closeness of log phi (and log a) to the mean."""
         param, size = self.param, np.sqrt(self.param.grid.size)
-        area, inflow = param.functions(p, self.mean_area)
+        area, inflow = param.functions(p)
         near = self.closeness * (np.log(inflow) - self.log_mean_inflow) / size
         parts = [self.smoothness * param.roughness(p), near]
         if param.fit_area:
             # relative closeness: the small early areas matter as much as the large
-            parts.append(self.closeness * np.log(area / self.mean_area) / size)
+            parts.append(self.closeness * np.log(area / param.mean_area) / size)
         return np.concatenate(parts)
 
     def fun(self, p) -> np.ndarray:
-        """All residuals at p."""
+        """All residuals at p (the last point's are kept: the optimiser asks twice)."""
+        if self.last_point is not None and np.array_equal(self.last_point, p):
+            return self.last_value
         self.last_point = p.copy()
         self.last_value = np.concatenate([self.model_residuals([p])[0], self.penalties(p)])
         return self.last_value
@@ -372,16 +374,13 @@ class _FitProblem:
         return np.array(columns).T
 
 
-def _fit(mean_area, mean_inflow, records, grid, mode, options, settings):
-    """The ``fit`` pair: least squares over all force histories (trust region)."""
+def _fit(mean_area, mean_inflow, records, grid, options, settings):
+    """The ``fit`` pair in ``options.mode``: least squares over all force histories."""
     targets = ForceTargets.from_records(records)
-    param = _Parametrisation(
-        grid, settings["intervals"], mode == "prescribed_area", mean_area, mean_inflow
-    )
-    problem = _FitProblem(
-        param, targets, mean_area, mean_inflow, options.replace(mode=mode), settings
-    )
-    p0 = param.initial(mean_area, mean_inflow)
+    fit_area = options.mode == "prescribed_area"
+    param = _Parametrisation(grid, settings["intervals"], fit_area, mean_area, mean_inflow)
+    problem = _FitProblem(param, targets, options, settings)
+    p0 = param.initial()
     max_iterations = settings["max_iterations"]
     if settings["progress"]:
         from tqdm.auto import tqdm
@@ -406,8 +405,8 @@ def _fit(mean_area, mean_inflow, records, grid, mode, options, settings):
             problem.bar.close()
     if not np.all(np.isfinite(result.x)):
         raise FitError(f"fit of the unique functions failed: {result.message}")
-    area, inflow = param.functions(result.x, mean_area)
-    start_area, start_inflow = param.functions(p0, mean_area)
+    area, inflow = param.functions(result.x)
+    start_area, start_inflow = param.functions(p0)
     details = {
         "start_area": start_area,
         "start_inflow": start_inflow,
@@ -547,15 +546,7 @@ def _derive_select(tests, area, inflow, grid, records, options, settings):
 
 def _derive_fit(tests, area, inflow, grid, records, options, settings):
     """The pair fitted to all force histories (see :class:`_FitProblem`)."""
-    return _fit(
-        area.mean(axis=0),
-        inflow.mean(axis=0),
-        records,
-        grid,
-        options.mode,
-        options,
-        settings,
-    )
+    return _fit(area.mean(axis=0), inflow.mean(axis=0), records, grid, options, settings)
 
 
 _METHODS = {

@@ -689,15 +689,13 @@ def main(argv: list[str] | None = None) -> int:
     _, _, run = _COMMANDS[args.command]
     try:
         return run(args)
-    except InputError as exc:
-        message = " ".join(str(exc).split())
-        print(f"{PROG} {args.command}: error: {message}", file=sys.stderr)
-        return 2
     except ParashockError as exc:
-        # valid input on which a solver or a fit failed
+        # bad input: 2; valid input on which a solver or a fit failed: 1
+        bad_input = isinstance(exc, InputError)
         message = " ".join(str(exc).split())
-        print(f"{PROG} {args.command}: failed: {message}", file=sys.stderr)
-        return 1
+        word = "error" if bad_input else "failed"
+        print(f"{PROG} {args.command}: {word}: {message}", file=sys.stderr)
+        return 2 if bad_input else 1
     except KeyboardInterrupt:  # pragma: no cover
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130

@@ -6,8 +6,8 @@ never finite differences of the table. The area table is interpolated by a
 monotonicity-preserving cubic (the cubic spline's knot slopes through Hyman's filter,
 :func:`area_interpolant`): a monotone table gives a monotone a(T), so da/dT >= 0
 wherever the table does not decrease, which a C2 cubic spline does not guarantee (it
-overshoots between steep and flat parts). The
-inflow table, which is not monotone, is interpolated by a C2 cubic spline.
+overshoots between steep and flat parts). The inflow table, which is not monotone, is
+interpolated by a C2 cubic spline.
 Beyond T = 1 the canopy is fully open: a = 1, da/dT = 0, and phi keeps its value at
 T = 1.
 
@@ -51,7 +51,7 @@ FUNCTIONS_MAGIC = "# parashock functions v1"
 _REQUIRED = ("T", "area_ratio", "inflow_ratio")
 
 
-def area_interpolant(T, area_ratio, axis: int = 0) -> CubicHermiteSpline:
+def area_interpolant(T, area_ratio) -> CubicHermiteSpline:
     """The interpolant of an area table: a monotonicity-preserving cubic.
 
     The C2 cubic spline's slopes at the knots, limited where they would let the
@@ -67,9 +67,7 @@ def area_interpolant(T, area_ratio, axis: int = 0) -> CubicHermiteSpline:
     T : array_like
         Grid of T. [-]
     area_ratio : array_like
-        a(T) on the grid (several tables along the other axis). [-]
-    axis : int, optional
-        Axis of ``area_ratio`` along T.
+        a(T) on the grid, shape (m,), or several tables as columns, (m, n). [-]
 
     Returns
     -------
@@ -84,7 +82,7 @@ def area_interpolant(T, area_ratio, axis: int = 0) -> CubicHermiteSpline:
        interpolation", SIAM J. Numer. Anal. 17(2), 238-246, 1980.
     """
     x = np.asarray(T, dtype=float)
-    y = np.moveaxis(np.asarray(area_ratio, dtype=float), axis, 0)
+    y = np.asarray(area_ratio, dtype=float)
     slopes = CubicSpline(x, y, axis=0).derivative()(x)
     shape = (-1,) + (1,) * (y.ndim - 1)
     secant = np.diff(y, axis=0) / np.diff(x).reshape(shape)
@@ -97,7 +95,7 @@ def area_interpolant(T, area_ratio, axis: int = 0) -> CubicHermiteSpline:
     return CubicHermiteSpline(x, y, slopes, axis=0)
 
 
-def inflow_interpolant(T, inflow_ratio, axis: int = 0) -> CubicSpline:
+def inflow_interpolant(T, inflow_ratio) -> CubicSpline:
     """The interpolant of an inflow table: a C2 cubic spline (not-a-knot ends).
 
     Parameters
@@ -105,15 +103,13 @@ def inflow_interpolant(T, inflow_ratio, axis: int = 0) -> CubicSpline:
     T : array_like
         Grid of T. [-]
     inflow_ratio : array_like
-        phi(T) on the grid. [-]
-    axis : int, optional
-        Axis of ``inflow_ratio`` along T.
+        phi(T) on the grid, shape (m,), or several tables as columns, (m, n). [-]
 
     Returns
     -------
     scipy.interpolate.CubicSpline
     """
-    return CubicSpline(T, inflow_ratio, axis=axis)
+    return CubicSpline(T, inflow_ratio, axis=0)
 
 
 @dataclass(eq=False)

@@ -128,22 +128,27 @@ class ExtractionResult:
         }
 
 
+def _label(record: TestRecord) -> str:
+    """``record 'USAF-44' (path.csv)``: the record named in messages."""
+    return f"record '{record.test_id}' ({record.source})"
+
+
 def _area_samples(record: TestRecord, tf: float, max_start: float):
     t, sp = record.area_trace()
     if t.size == 0:
         raise ExtractionError(
-            f"record '{record.test_id}' ({record.source}): the inflow step needs "
+            f"{_label(record)}: the inflow step needs "
             "projected_area (or projected_diameter) samples, found force only"
         )
     T = t / tf
     if T.max() < 1.0:
         raise ExtractionError(
-            f"record '{record.test_id}' ({record.source}): expected area samples up to "
+            f"{_label(record)}: expected area samples up to "
             f"T = 1 (t = t_f = {tf:.4g} s), found the last at T = {T.max():.3g}"
         )
     if T.min() > max_start:
         raise ExtractionError(
-            f"record '{record.test_id}' ({record.source}): expected area samples from "
+            f"{_label(record)}: expected area samples from "
             f"T <= {max_start:g}, found the first at T = {T.min():.3g}"
         )
     # the fill ends at T = 1, where the growth stops: the fit breaks its slope there
@@ -183,12 +188,12 @@ def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> For
             domain=(0.0, 1.0),
         )
     except ExtractionError as exc:
-        label = f"record '{record.test_id}' ({record.source})"
-        raise ExtractionError(f"{label}: force fit: {exc}") from None
+        raise ExtractionError(f"{_label(record)}: force fit: {exc}") from None
 
 
-def _fit_area_history(record: TestRecord, tf: float, max_start, monotone, label):
+def _fit_area_history(record: TestRecord, tf: float, max_start, monotone):
     """Step 3: the area fit Sp(T), and a(T) = Sp/Sp(1) with its derivative."""
+    label = _label(record)
     T_area, sp = _area_samples(record, tf, max_start)
     try:
         area_fit = fit_area(
@@ -342,13 +347,11 @@ def extract(
     """
     options = options or ModelOptions()
     c = record.conditions
-    label = f"record '{record.test_id}' ({record.source})"
+    label = _label(record)
     tf = _checked_filling_time(record, label)
     grid = _checked_grid(grid)
     # the film is checked first: a force-only record is told so, not a fit's complaint
-    area_fit, area, area_rate = _fit_area_history(
-        record, tf, max_area_start, area_monotone, label
-    )
+    area_fit, area, area_rate = _fit_area_history(record, tf, max_area_start, area_monotone)
     force_fit = _fit_force_history(record, tf, force_degree, max_degree)
     v_grid = _velocity_grid(grid, blend_below)
     vel = impulse_velocity(

@@ -36,7 +36,10 @@ from parashock.forward.results import BatchResult, history_columns
 from parashock.functions import InputFunctions, area_interpolant, inflow_interpolant
 from parashock.options import ModelOptions
 from parashock.physics.dynamics import (
+    INFLATION,
+    INITIAL,
     MAX_INITIAL_PHASE_END,
+    OPEN,
     Cases,
     case_label,
     continuity_area,
@@ -51,7 +54,6 @@ from parashock.physics.dynamics import (
 __all__ = ["solve_batch"]
 
 _STALL = 1e3  # residual sentinel of a pass whose load stopped (t_f far too large)
-_INITIAL, _INFLATION, _OPEN = 0, 1, 2
 
 
 class _Stack:
@@ -69,9 +71,9 @@ class _Stack:
         self.grid = grid
         area = np.stack([f.area_ratio for f in functions], axis=1)
         inflow = np.stack([f.inflow_ratio for f in functions], axis=1)
-        self.area = area_interpolant(grid, area, axis=0)
+        self.area = area_interpolant(grid, area)
         self.area_rate = self.area.derivative()
-        self.inflow = inflow_interpolant(grid, inflow, axis=0)
+        self.inflow = inflow_interpolant(grid, inflow)
         self.a0 = area[0]
         self.a_max = area.max(axis=0)
 
@@ -156,7 +158,7 @@ class _Chunk:
 
     def stage_values(self, kind, T, cases, pair):
         """Per-T inputs at the stage times: (a, da/dT, phi, S_in, masses) or None."""
-        if kind == _OPEN:
+        if kind == OPEN:
             return None
         if self.continuity:
             (phi,) = self.stack.evaluate(T, pair, ("inflow",))
@@ -164,7 +166,7 @@ class _Chunk:
         a, rate, phi = self.stack.evaluate(T, pair, ("area", "area_rate", "inflow"))
         inlet = cases.geometry.inlet_area(cases.geometry.projected_diameter(a), check=False)
         TT = T if np.ndim(T) == 2 else T[:, None]
-        masses = mass_terms(cases, TT, a, rate, inflating=kind != _INITIAL)
+        masses = mass_terms(cases, TT, a, rate, inflating=kind != INITIAL)
         return {"a": a, "rate": rate, "phi": phi, "inlet": inlet, "masses": masses}
 
     def derivatives(self, kind, T, y, tf, values, cases):
@@ -173,7 +175,7 @@ class _Chunk:
         ``fill`` is Dp (``continuity``) or the inflow integral (``prescribed_area``).
         """
         v, theta, fill = y
-        if kind == _OPEN:
+        if kind == OPEN:
             one = np.ones_like(v)
             dyn = dynamics(
                 cases, T, v, theta, one, 0.0 * one, tf, inflating=True, open_canopy=True
@@ -182,7 +184,7 @@ class _Chunk:
         if self.continuity:
             # fill is the projected diameter Dp, driven by continuity
             a, a_rate, dfill = continuity_area(cases, fill, values["phi"], v, tf)
-            dyn = dynamics(cases, T, v, theta, a, a_rate, tf, inflating=kind != _INITIAL)
+            dyn = dynamics(cases, T, v, theta, a, a_rate, tf, inflating=kind != INITIAL)
             return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dfill), dyn, a
         # fill is the inflow integral of S_in phi v over T
         a = values["a"]
@@ -194,7 +196,7 @@ class _Chunk:
             a,
             values["rate"],
             tf,
-            inflating=kind != _INITIAL,
+            inflating=kind != INITIAL,
             masses=values["masses"],
         )
         dfill = values["inlet"] * values["phi"] * v
@@ -264,7 +266,7 @@ class _Chunk:
             [cases.snatch_velocity, cases.trajectory_angle, self.fill_start[index]]
         )
         stalled = np.full(cases.n, np.inf)
-        for kind, lo, hi in ((_INITIAL, 0.0, t0), (_INFLATION, t0, 1.0)):
+        for kind, lo, hi in ((INITIAL, 0.0, t0), (INFLATION, t0, 1.0)):
             if np.all(np.asarray(hi) <= np.asarray(lo)):
                 continue
             y, s = self.integrate(kind, self.nodes(lo, hi), y, tf, cases, pair, False)
@@ -286,7 +288,7 @@ class _Chunk:
         if self.continuity:
             return knacke_filling_time(cases.nominal_diameter, cases.snatch_velocity)
         nodes = self.nodes(0.0, 1.0)
-        values = self.stage_values(_INFLATION, nodes, cases, self.pair[index])
+        values = self.stage_values(INFLATION, nodes, cases, self.pair[index])
         integrand = values["inlet"] * values["phi"]
         integral = np.trapezoid(integrand, nodes, axis=0)
         return self.volume_gain[index] / (cases.snatch_velocity * integral)
@@ -380,11 +382,11 @@ class _Chunk:
         failures = {}
         stalled = np.full(n, np.inf)
         for kind, lo, hi in (
-            (_INITIAL, 0.0, t0),
-            (_INFLATION, t0, 1.0),
-            (_OPEN, 1.0, self.options.end_time),
+            (INITIAL, 0.0, t0),
+            (INFLATION, t0, 1.0),
+            (OPEN, 1.0, self.options.end_time),
         ):
-            if kind == _OPEN and self.continuity:
+            if kind == OPEN and self.continuity:
                 y = y.copy()
                 y[2] = self.dp_max
             nodes = self.nodes(lo, hi)

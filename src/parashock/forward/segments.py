@@ -16,8 +16,8 @@ The root is bracketed and solved by Brent's method to 1e-13 relative: one scalar
 root per case, at a tolerance far below the batch solver's, which is what makes this
 solver the reference. The batch solver (:mod:`parashock.forward.batch`) solves the
 same condition for thousands of cases at once with a vectorised safeguarded secant
-iteration, since a bracketing scalar method cannot advance many cases in lock step;
-both start from the same first guess (:func:`filling_time_first_guess`).
+iteration, since a bracketing scalar method cannot advance many cases in lock step.
+Both evaluate the condition with the same state terms (:mod:`parashock.physics`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,10 @@ from parashock.exceptions import ConditionsError, SolverError
 from parashock.forward.peaks import segment_peaks
 from parashock.forward.results import ForwardResult, history_columns
 from parashock.physics.dynamics import (
+    INFLATION,
+    INITIAL,
     MAX_INITIAL_PHASE_END,
+    OPEN,
     Cases,
     case_label,
     continuity_area,
@@ -43,17 +46,11 @@ from parashock.physics.dynamics import (
 )
 
 __all__ = [
-    "INITIAL",
-    "INFLATION",
-    "OPEN",
     "SingleBodyCase",
     "filling_time_first_guess",
     "SEARCH_END",
     "BRACKET_FACTOR",
 ]
-
-INITIAL, INFLATION, OPEN = "initial", "inflation", "open"
-"""The segments of the integration: initial phase, inflation, open canopy."""
 
 SEARCH_END = 6.0
 """T up to which a continuity run looks for Dp reaching Dp_max while t_f is

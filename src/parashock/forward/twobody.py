@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from parashock.exceptions import ConditionsError
-from parashock.forward.segments import INITIAL, OPEN, SingleBodyCase
-from parashock.physics.dynamics import Dynamics, mass_terms
+from parashock.forward.segments import SingleBodyCase
+from parashock.physics.dynamics import INITIAL, OPEN, Dynamics, mass_terms
 from parashock.units import FOOT, POUND_FORCE, STANDARD_GRAVITY
 
 __all__ = ["ElasticLines", "solve_two_body", "nylon_lines"]

@@ -21,8 +21,17 @@ __all__ = [
     "RECORD_MAGIC",
     "COLUMNS",
     "COLUMN_ALIASES",
+    "KEY_PATTERN",
+    "LABEL_PATTERN",
     "format_number",
     "safe_name",
+    "check_text",
+    "read_text",
+    "split_row",
+    "parse_label",
+    "canonical_column",
+    "quote_cell",
+    "check_extra_unit",
 ]
 
 RECORD_MAGIC = "# parashock record v1"
@@ -52,10 +61,10 @@ COLUMN_ALIASES: dict[str, str] = {
 }
 
 
-_LABEL = re.compile(r"^\s*([^\[\]]*?)\s*\[([^\[\]]*)\]\s*$")
+LABEL_PATTERN = re.compile(r"^\s*([^\[\]]*?)\s*\[([^\[\]]*)\]\s*$")
 
 
-_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+KEY_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 def format_number(value: float) -> str:
@@ -71,7 +80,8 @@ def safe_name(text: str) -> str:
     return stem or "test"
 
 
-def _check_text(raw: bytes, source: str) -> str:
+def check_text(raw: bytes, source: str) -> str:
+    """Decode a file's bytes as UTF-8 text, refusing binary data (NUL bytes)."""
     nul = raw.find(b"\x00")
     if nul >= 0:
         raise FileFormatError(
@@ -87,7 +97,8 @@ def _check_text(raw: bytes, source: str) -> str:
         ) from None
 
 
-def _read_text(path: Path) -> str:
+def read_text(path: Path) -> str:
+    """Read a file as text, with a named error when it cannot be read or is binary."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -98,20 +109,21 @@ def _read_text(path: Path) -> str:
         ) from None
     except OSError as exc:
         raise FileFormatError(f"cannot read ({exc.strerror})", source=str(path)) from None
-    return _check_text(raw, str(path))
+    return check_text(raw, str(path))
 
 
-def _split_row(line: str) -> list[str]:
+def split_row(line: str) -> list[str]:
+    """Split one CSV line into cells (quoted cells through the csv module)."""
     if '"' in line:
         return next(csv.reader([line]))
     return line.split(",")
 
 
-def _parse_label(
+def parse_label(
     label: str, source: str | None, line: int, *, allow_text: bool = False
 ) -> tuple[str, str, str | None]:
     """Split ``"force [lbf]"`` into ``(source_name, canonical_name, unit)``."""
-    match = _LABEL.match(label)
+    match = LABEL_PATTERN.match(label)
     if match is None:
         name = label.strip()
         if allow_text:
@@ -132,18 +144,20 @@ def _parse_label(
     return name, name, match.group(2)
 
 
-def _canonical_column(name: str) -> str:
+def canonical_column(name: str) -> str:
+    """The canonical name of a column name found in a file (:data:`COLUMN_ALIASES`)."""
     key = name.strip().lower().replace(" ", "_")
     return COLUMN_ALIASES.get(key, key)
 
 
-def _quote(cell: str) -> str:
+def quote_cell(cell: str) -> str:
+    """Quote a CSV cell that holds a comma, a quote or a line break."""
     if any(ch in cell for ch in ',"\n'):
         return '"' + cell.replace('"', '""') + '"'
     return cell
 
 
-def _check_extra_unit(unit: str, name: str, source, line) -> str:
+def check_extra_unit(unit: str, name: str, source, line) -> str:
     """An extra column's unit must be one pint knows (its dimension is free)."""
     from parashock.units import _parse_units
 

@@ -124,8 +124,6 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
     """
     import h5py
 
-    from parashock.io.fields import conditions_from_fields
-
     path = Path(path)
     source = str(path)
     try:
@@ -165,16 +163,8 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
                 )
                 units = {c: u for c, _, u in columns}
                 labels = {c: label for c, label, _ in columns}
-                conditions = conditions_from_fields(header, source=where)
                 records.append(
-                    TestRecord(
-                        header=header,
-                        table=table,
-                        units=units,
-                        labels=labels,
-                        conditions=conditions,
-                        source=where,
-                    )
+                    TestRecord.from_parts(header, table, units, labels, source=where)
                 )
             for name in sorted(h5.get("matrices", {})):
                 g = h5["matrices"][name]

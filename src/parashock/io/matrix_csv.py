@@ -21,14 +21,14 @@ from parashock.exceptions import (
     UnitError,
 )
 from parashock.io.csvtext import (
-    _check_extra_unit,
-    _parse_label,
-    _quote,
-    _read_text,
-    _split_row,
+    check_extra_unit,
     format_number,
+    parse_label,
+    quote_cell,
+    read_text,
+    split_row,
 )
-from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS, conditions_from_fields
+from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS
 from parashock.io.record_csv import TestRecord
 from parashock.units import parse_unit
 
@@ -104,17 +104,8 @@ def matrix_records(
                 header[key] = f"{format_number(float(value))} {unit}".strip()
         line = row_lines[i]
         lines = dict.fromkeys(header, line)
-        conditions = conditions_from_fields(header, source=source, lines=lines)
         records.append(
-            TestRecord(
-                header=header,
-                table=None,
-                units={},
-                labels={},
-                conditions=conditions,
-                source=source,
-                lines=lines,
-            )
+            TestRecord.from_parts(header, None, {}, {}, source=source, lines=lines)
         )
     return records
 
@@ -131,8 +122,8 @@ def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> 
     header_line, header_text = numbered[0]
     columns: list[tuple[str, str, str | None]] = []
     seen: set[str] = set()
-    for label in _split_row(header_text):
-        name_part, _, unit = _parse_label(label, source, header_line, allow_text=True)
+    for label in split_row(header_text):
+        name_part, _, unit = parse_label(label, source, header_line, allow_text=True)
         key = name_part.strip().lower().replace(" ", "_")
         if key in seen:
             raise TableError(
@@ -163,7 +154,7 @@ def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> 
         unit = (
             parse_unit(unit, kind, field=key, source=source, line=header_line)
             if kind
-            else _check_extra_unit(unit, key, source, header_line)
+            else check_extra_unit(unit, key, source, header_line)
         )
         columns.append((key, name_part, unit))
     if "test_id" not in seen:
@@ -176,7 +167,7 @@ def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> 
     cells: dict[str, list] = {key: [] for key, _, _ in columns}
     row_lines = []
     for lineno, row_text in numbered[1:]:
-        row = _split_row(row_text)
+        row = split_row(row_text)
         if len(row) != len(columns):
             raise TableError(
                 f"expected {len(columns)} comma-separated cells, found {len(row)}",
@@ -250,7 +241,7 @@ def read_matrix(path) -> TestMatrix:
     TestMatrix
     """
     path = Path(path)
-    return parse_matrix(_read_text(path), source=str(path))
+    return parse_matrix(read_text(path), source=str(path))
 
 
 def format_matrix(matrix: TestMatrix) -> str:
@@ -258,7 +249,7 @@ def format_matrix(matrix: TestMatrix) -> str:
     out = io.StringIO()
     out.write(
         ",".join(
-            _quote(label if unit is None else f"{label} [{unit}]")
+            quote_cell(label if unit is None else f"{label} [{unit}]")
             for _, label, unit in matrix.columns
         )
         + "\n"
@@ -268,7 +259,7 @@ def format_matrix(matrix: TestMatrix) -> str:
         for key, _, unit in matrix.columns:
             value = matrix.table[key].iloc[i]
             cells.append(
-                _quote(str(value)) if unit is None else format_number(float(value))
+                quote_cell(str(value)) if unit is None else format_number(float(value))
             )
         out.write(",".join(cells) + "\n")
     return out.getvalue()

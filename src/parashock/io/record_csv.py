@@ -30,16 +30,16 @@ from parashock.exceptions import (
     ValueRangeError,
 )
 from parashock.io.csvtext import (
-    _KEY,
     COLUMNS,
+    KEY_PATTERN,
     RECORD_MAGIC,
-    _canonical_column,
-    _check_extra_unit,
-    _parse_label,
-    _quote,
-    _read_text,
-    _split_row,
+    canonical_column,
+    check_extra_unit,
     format_number,
+    parse_label,
+    quote_cell,
+    read_text,
+    split_row,
 )
 from parashock.io.fields import conditions_from_fields
 from parashock.units import STANDARD_GRAVITY, from_si, parse_unit, to_si, unit_table
@@ -89,6 +89,31 @@ class TestRecord:
     conditions: Conditions
     source: str | None = None
     lines: dict[str, int] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def from_parts(cls, header, table, units, labels, *, source=None, lines=None):
+        """A record from its parts as read, its SI conditions taken from the header.
+
+        Parameters
+        ----------
+        header : dict of str to str
+            Header keys and values as written.
+        table : pandas.DataFrame or None
+            Samples in the source's units (``None`` for a matrix row).
+        units, labels : dict of str to str
+            Unit and source name of each column.
+        source : str, optional
+            Where the record came from, for messages.
+        lines : dict of str to int, optional
+            Line of each header key in ``source``.
+
+        Returns
+        -------
+        TestRecord
+        """
+        lines = lines or {}
+        conditions = conditions_from_fields(header, source=source, lines=lines)
+        return cls(header, table, units, labels, conditions, source, lines)
 
     @property
     def test_id(self) -> str:
@@ -200,13 +225,13 @@ def _parse_table(
 ) -> tuple[pd.DataFrame, dict[str, str], dict[str, str]]:
     """Parse a record's table: a header row of labelled columns, then numbers."""
     header_line = first_line
-    labels_raw = _split_row(lines[0].rstrip("\r\n"))
+    labels_raw = split_row(lines[0].rstrip("\r\n"))
     canon: list[str] = []
     units: dict[str, str] = {}
     labels: dict[str, str] = {}
     for label in labels_raw:
-        name, _, unit = _parse_label(label, source, header_line)
-        key = _canonical_column(name)
+        name, _, unit = parse_label(label, source, header_line)
+        key = canonical_column(name)
         kind = COLUMNS.get(key)
         if key in labels:
             raise TableError(
@@ -219,7 +244,7 @@ def _parse_table(
         if kind:
             units[key] = parse_unit(unit, kind, field=name, source=source, line=header_line)
         else:
-            units[key] = _check_extra_unit(unit, name, source, header_line)
+            units[key] = check_extra_unit(unit, name, source, header_line)
         labels[key] = name
         canon.append(key)
     if "time" not in labels:
@@ -251,7 +276,7 @@ def _parse_table(
         stripped = text.strip()
         if not stripped or stripped.startswith("#"):
             continue
-        cells = _split_row(text.rstrip("\r\n"))
+        cells = split_row(text.rstrip("\r\n"))
         if len(cells) != width:
             raise TableError(
                 f"expected {width} comma-separated cells, found {len(cells)} "
@@ -367,7 +392,7 @@ def parse_record(buffer, source: str | None = None) -> TestRecord:
         if body:
             key, sep, value = body.partition(":")
             key = key.strip()
-            if not sep or not _KEY.match(key):
+            if not sep or not KEY_PATTERN.match(key):
                 raise HeaderError(
                     f"expected a header line '# key: value', found '{raw[:60]}'",
                     source=source,
@@ -398,15 +423,8 @@ def parse_record(buffer, source: str | None = None) -> TestRecord:
             field="test_id",
         )
     table, units, labels = _parse_table(lines[i:], i + 1, source)
-    conditions = conditions_from_fields(header, source=source, lines=header_lines)
-    return TestRecord(
-        header=header,
-        table=table,
-        units=units,
-        labels=labels,
-        conditions=conditions,
-        source=source,
-        lines=header_lines,
+    return TestRecord.from_parts(
+        header, table, units, labels, source=source, lines=header_lines
     )
 
 
@@ -430,7 +448,7 @@ def read_record(path) -> TestRecord:
         With the file, line and field at fault.
     """
     path = Path(path)
-    return parse_record(_read_text(path), source=str(path))
+    return parse_record(read_text(path), source=str(path))
 
 
 def format_record(record: TestRecord) -> str:
@@ -442,7 +460,7 @@ def format_record(record: TestRecord) -> str:
     columns = list(record.table.columns)
     out.write(
         ",".join(
-            _quote(f"{record.labels.get(c, c)} [{record.units.get(c, '')}]")
+            quote_cell(f"{record.labels.get(c, c)} [{record.units.get(c, '')}]")
             for c in columns
         )
         + "\n"

@@ -7,7 +7,7 @@ from pathlib import Path
 from parashock.exceptions import (
     HeaderError,
 )
-from parashock.io.csvtext import RECORD_MAGIC, _read_text, _split_row
+from parashock.io.csvtext import RECORD_MAGIC, read_text, split_row
 from parashock.io.matrix_csv import TestMatrix, parse_matrix
 from parashock.io.record_csv import TestRecord, parse_record
 
@@ -21,11 +21,11 @@ def read_csv_file(path) -> TestRecord | TestMatrix:
     with a ``test_id`` column.
     """
     path = Path(path)
-    text = _read_text(path)
+    text = read_text(path)
     first = next((s.strip() for s in text.splitlines() if s.strip()), "")
     if first.startswith("#"):
         return parse_record(text, source=str(path))
-    labels = [c.strip().lower() for c in _split_row(first)]
+    labels = [c.strip().lower() for c in split_row(first)]
     if "test_id" in labels:
         return parse_matrix(text, source=str(path))
     raise HeaderError(

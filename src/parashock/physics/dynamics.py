@@ -37,6 +37,9 @@ from parashock.physics.masses import added_masses
 from parashock.units import STANDARD_GRAVITY
 
 __all__ = [
+    "INITIAL",
+    "INFLATION",
+    "OPEN",
     "Cases",
     "Dynamics",
     "dynamics",
@@ -53,7 +56,13 @@ __all__ = [
     "KNACKE_FILLING_DISTANCE",
 ]
 
+INITIAL, INFLATION, OPEN = "initial", "inflation", "open"
+"""The phases of the model, each a segment of the integration: the initial phase
+(0 <= T < T_0, Eqs. 13-14), inflation (T_0 <= T <= 1, Eqs. 2-3) and the open canopy
+(T > 1: a = 1, constant masses)."""
+
 MAX_INITIAL_PHASE_END = 0.95
+"""Cap of the ``transit`` T_0 while t_f is iterated (see :func:`initial_phase_end`)."""
 
 KNACKE_FILLING_DISTANCE = 8.0
 """Knacke's filling distance n = t_f v_s / D0 of solid flat circular canopies. [-]"""
