@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from parashock.conditions import Conditions
+from parashock.exceptions import ExtractionError
 from parashock.extraction.forcefit import fit_force
 from parashock.extraction.velocity import impulse_velocity
 from parashock.options import ModelOptions
@@ -85,3 +86,13 @@ def test_horizontal_field_drop_bends_down_and_gains_speed():
     assert math.degrees(vel.trajectory_angle[-1]) == pytest.approx(
         60.7346, abs=1e-4
     )  # atan(70/39.2)
+
+
+def test_a_load_stopped_by_the_force_names_the_impulse_and_the_momentum(fit):
+    # impulse of the pulse to t_f: F0 t_f / 2 = 2000 N s against m_l v_s = 1400 N s
+    with pytest.raises(ExtractionError) as info:
+        impulse_velocity(T, fit, conditions(suspended_mass=20.0), method="load_equation")
+    message = str(info.value)
+    assert "falls to zero" in message
+    assert "impulse of the force to t_f: 2000 N s" in message
+    assert "m_l v_s: 1400 N s" in message

@@ -205,13 +205,7 @@ def fit_area(
     FitError
         Fewer than 5 samples, or a failed least-squares problem.
     """
-    t = np.asarray(T, dtype=float)
-    y = np.asarray(projected_area, dtype=float)
-    keep = np.isfinite(t) & np.isfinite(y)
-    t, y = t[keep], y[keep]
-    n = t.size
-    if n < 5:
-        raise ExtractionError(f"expected at least 5 projected-area samples, found {n}")
+    t, y = _finite_samples(T, projected_area)
     if scale not in ("log", "linear"):
         raise OptionsError(f"scale: expected 'log' or 'linear', found {scale!r}")
     lo, hi = domain if domain is not None else (float(t.min()), float(t.max()))
@@ -222,70 +216,102 @@ def fit_area(
         ys = np.log(np.maximum(y, 1e-4 * peak) / peak)
     else:
         ys = y / peak
-    # Film samples: fitted up to the break only, with half as many knot intervals as
-    # samples. Samples fitted so to better than EXACT_SAMPLES_RMS are exact (made by a
-    # model, with an exact t_f): then nearly one interval per sample (with noise, GCV
-    # would let that many knots interpolate it), and the spline breaks its slope at
-    # break_at, the samples beyond setting the level there.
+    fit, keep, hi, break_at = _free_fit(t, ys, lo, hi, break_at, intervals, smoothing)
+    t, y, ys = t[keep], y[keep], ys[keep]
+    coef, use_monotone = fit["coef"], False
+    if monotone is True or monotone == "auto":
+        coef, use_monotone = _monotone_fit(fit, t, ys, scale, force=monotone is True)
+    if scale == "log":
+        spline = BSpline(fit["knots"], coef + np.log(peak), 3, extrapolate=True)
+    else:
+        spline = BSpline(fit["knots"], coef * peak, 3, extrapolate=True)
+    lam = float(fit["lam"])
+    result = AreaFit(spline, scale, use_monotone, lam, 0.0, t.size, (lo, hi), break_at)
+    result.residual_rms = float(np.sqrt(np.mean((result(t) - y) ** 2)))
+    return result
+
+
+def _finite_samples(T, projected_area):
+    """The finite samples (at least 5), as float arrays."""
+    t = np.asarray(T, dtype=float)
+    y = np.asarray(projected_area, dtype=float)
+    keep = np.isfinite(t) & np.isfinite(y)
+    t, y = t[keep], y[keep]
+    if t.size < 5:
+        raise ExtractionError(f"expected at least 5 projected-area samples, found {t.size}")
+    return t, y
+
+
+def _free_fit(t, ys, lo, hi, break_at, intervals, smoothing):
+    """The penalised spline without the monotone constraint, film or exact samples.
+
+    Film samples are fitted up to the break only, with half as many knot intervals
+    as samples. Samples fitted so to better than :data:`EXACT_SAMPLES_RMS` are exact
+    (made by a model, with an exact t_f): then nearly one interval per sample (with
+    noise, GCV would let that many knots interpolate it), and the spline breaks its
+    slope at ``break_at``, the samples beyond setting the level there.
+
+    Returns
+    -------
+    tuple
+        ``(fit, keep, hi, break_at)``: the spline's arrays (see
+        :func:`_free_spline`), the mask of the samples it fits, its upper end and
+        its break (``None`` for film).
+    """
+    n = t.size
     upto = np.ones(n, dtype=bool) if break_at is None else t <= break_at
     end = hi if break_at is None else break_at
-    n_upto = int(upto.sum())
-    count = intervals or int(np.clip(n_upto // 2, 4, 30))
+    count = intervals or int(np.clip(int(upto.sum()) // 2, 4, 30))
     fit = _free_spline(t[upto], ys[upto], lo, end, count, smoothing)
     residual = np.sqrt(np.mean((fit["design"] @ fit["coef"] - ys[upto]) ** 2))
-    exact = residual < EXACT_SAMPLES_RMS
-    if exact:
+    if residual < EXACT_SAMPLES_RMS:
         count = intervals or int(np.clip(n - 3, 4, 40))
         fit = _free_spline(t, ys, lo, hi, count, smoothing, break_at)
-    else:
-        t, y, ys, n, hi = t[upto], y[upto], ys[upto], n_upto, end
-        break_at = None
-    knots, n_coef, design = fit["knots"], fit["n_coef"], fit["design"]
-    penalty, unit, lam = fit["penalty"], fit["unit"], fit["lam"]
-    free_coef = fit["coef"]
-    free_rss = float(np.sum((design @ free_coef - ys) ** 2))
-    free_rms = float(np.sqrt(free_rss / n))
+        return fit, np.ones(n, dtype=bool), hi, break_at
+    return fit, upto, end, None
 
-    use_monotone = monotone is True or monotone == "auto"
-    coef = free_coef
-    if use_monotone:
-        # c = L delta with increments delta_j >= 0 (j >= 1); delta_0 = c_0, the value
-        # at T = lo, is free in log scale and >= 0 (Sp(lo) >= 0) in linear scale
-        cumulative = np.tril(np.ones((n_coef, n_coef)))
-        a_mat = np.vstack([design @ cumulative, np.sqrt(lam * unit) * penalty @ cumulative])
-        b_vec = np.concatenate([ys, np.zeros(penalty.shape[0])])
-        lower = np.zeros(n_coef)
-        if scale == "log":
-            lower[0] = -np.inf
-        solution = lsq_linear(
-            a_mat, b_vec, bounds=(lower, np.inf), lsmr_tol="auto", method="bvls"
-        )
-        if not solution.success:
-            raise FitError(f"monotone area fit failed: {solution.message}")
-        mono_coef = cumulative @ solution.x
-        mono_rss = float(np.sum((design @ mono_coef - ys) ** 2))
-        # the data allow monotony when its residual is what noise explains: the noise
-        # variance from second differences of successive samples (Rice's estimator,
-        # model-free, so an over-flexible free fit cannot make noise look like signal)
-        second = np.diff(ys[np.argsort(t)], 2)
-        noise2 = float(np.sum(second**2) / (6 * max(second.size, 1)))
-        allowance = n * (3 * noise2 + 1e-6)
-        if monotone is True or mono_rss <= allowance:
-            coef = mono_coef
-        else:
-            use_monotone = False
-            what = "ln Sp" if scale == "log" else "Sp / Sp_peak"
-            warnings.warn(
-                f"area samples are not monotone (RMS of {what}: "
-                f"{np.sqrt(mono_rss / n):.3g} monotone vs {free_rms:.3g} free): kept "
-                "the free fit",
-                FitWarning,
-                stacklevel=2,
-            )
+
+def _monotone_fit(fit, t, ys, scale, *, force):
+    """Coefficients of the non-decreasing spline, if the data allow it.
+
+    c = L delta with increments delta_j >= 0 (j >= 1); delta_0 = c_0, the value at
+    T = lo, is free in log scale and >= 0 (Sp(lo) >= 0) in linear scale. The data
+    allow monotony when its residual is what noise explains: the noise variance from
+    second differences of successive samples (Rice's estimator, model-free, so an
+    over-flexible free fit cannot make noise look like signal). Otherwise the free
+    fit is kept, with a :class:`FitWarning`, unless ``force``.
+
+    Returns
+    -------
+    tuple
+        ``(coefficients, monotone)``.
+    """
+    design, penalty = fit["design"], fit["penalty"]
+    n, n_coef = design.shape
+    cumulative = np.tril(np.ones((n_coef, n_coef)))
+    weight = np.sqrt(fit["lam"] * fit["unit"])
+    a_mat = np.vstack([design @ cumulative, weight * penalty @ cumulative])
+    b_vec = np.concatenate([ys, np.zeros(penalty.shape[0])])
+    lower = np.zeros(n_coef)
     if scale == "log":
-        spline = BSpline(knots, coef + np.log(peak), 3, extrapolate=True)
-    else:
-        spline = BSpline(knots, coef * peak, 3, extrapolate=True)
-    fit = AreaFit(spline, scale, bool(use_monotone), float(lam), 0.0, n, (lo, hi), break_at)
-    fit.residual_rms = float(np.sqrt(np.mean((fit(t) - y) ** 2)))
-    return fit
+        lower[0] = -np.inf
+    solution = lsq_linear(
+        a_mat, b_vec, bounds=(lower, np.inf), lsmr_tol="auto", method="bvls"
+    )
+    if not solution.success:
+        raise FitError(f"monotone area fit failed: {solution.message}")
+    mono_coef = cumulative @ solution.x
+    mono_rss = float(np.sum((design @ mono_coef - ys) ** 2))
+    second = np.diff(ys[np.argsort(t)], 2)
+    noise2 = float(np.sum(second**2) / (6 * max(second.size, 1)))
+    if force or mono_rss <= n * (3 * noise2 + 1e-6):
+        return mono_coef, True
+    free_rms = float(np.sqrt(np.sum((design @ fit["coef"] - ys) ** 2) / n))
+    what = "ln Sp" if scale == "log" else "Sp / Sp_peak"
+    warnings.warn(
+        f"area samples are not monotone (RMS of {what}: {np.sqrt(mono_rss / n):.3g} "
+        f"monotone vs {free_rms:.3g} free): kept the free fit",
+        FitWarning,
+        stacklevel=3,
+    )
+    return fit["coef"], False

@@ -354,15 +354,18 @@ def extract(
     area_fit, area, area_rate = _fit_area_history(record, tf, max_area_start, area_monotone)
     force_fit = _fit_force_history(record, tf, force_degree, max_degree)
     v_grid = _velocity_grid(grid, blend_below)
-    vel = impulse_velocity(
-        v_grid,
-        force_fit,
-        c,
-        filling_time=tf,
-        method=velocity,
-        area=(area, area_rate),
-        options=options,
-    )
+    try:
+        vel = impulse_velocity(
+            v_grid,
+            force_fit,
+            c,
+            filling_time=tf,
+            method=velocity,
+            area=(area, area_rate),
+            options=options,
+        )
+    except ExtractionError as exc:
+        raise ExtractionError(f"{label}: {exc}") from None
     geometry = CanopyGeometry(c.nominal_diameter, c.line_length, options.cap)
     a, d, s_in, volume, volume_rate, phi = _canopy_and_inflow(
         v_grid, vel.velocity, area, area_rate, geometry, c, tf, label

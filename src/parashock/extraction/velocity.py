@@ -95,16 +95,33 @@ def impulse_velocity(
     tf = conditions.filling_time if filling_time is None else filling_time
     if tf is None:
         raise ExtractionError("the velocity from the impulse needs the filling time t_f")
-    m_l = conditions.suspended_mass
     if method == "paper_eq7":
-        v = conditions.snatch_velocity - tf / m_l * force_fit.impulse(grid)
-        theta = np.full(grid.shape, conditions.trajectory_angle)
-        return VelocityHistory(grid, v, theta, method)
+        return _paper_eq7_velocity(grid, force_fit, conditions, tf)
     if method != "load_equation":
         raise OptionsError(f"method: expected one of {VELOCITY_METHODS}, found {method!r}")
+    rhs = _load_equation(force_fit, conditions, tf, area, options)
+    return _integrate_load_equation(rhs, grid, force_fit, conditions, tf, options, rtol)
+
+
+def _paper_eq7_velocity(grid, force_fit, conditions, tf) -> VelocityHistory:
+    """Eq. 7: v = v_s - (t_f/m_l) int_0^T F dT, the fit's exact antiderivative."""
+    v = conditions.snatch_velocity - tf / conditions.suspended_mass * force_fit.impulse(
+        grid
+    )
+    theta = np.full(grid.shape, conditions.trajectory_angle)
+    return VelocityHistory(grid, v, theta, "paper_eq7")
+
+
+def _load_equation(force_fit, conditions, tf, area, options):
+    """dy/dT of (v, theta) for the load: m_l dv/dt = m_l g cos(theta) - F - D_l.
+
+    The trajectory angle follows Eq. 14 below T_0 (or throughout without the area
+    function) and Eq. 3 above it, with m_T from the measured area.
+    """
     cases = Cases.from_conditions([conditions], options)
     g = float(cases.gravity[0])
     t0 = float(initial_phase_end(cases, tf)[0])
+    m_l = conditions.suspended_mass
     m_sys = float(cases.system_mass[0])
     q_load = 0.5 * conditions.air_density * conditions.load_drag_area
     free = conditions.trajectory == "free"
@@ -124,12 +141,20 @@ def impulse_velocity(
             dtheta = -m_sys * g * np.sin(theta) / (m_total * v)
         return [tf * float(dv), tf * float(dtheta)]
 
+    rhs.initial_phase_end = t0
+    return rhs
+
+
+def _integrate_load_equation(rhs, grid, force_fit, conditions, tf, options, rtol):
+    """Integrate the load's equation piecewise over [0, T_0], [T_0, 1], [1, T_end]."""
+
     def stalled(t, y):
         return y[0] - 1e-6 * conditions.snatch_velocity
 
     stalled.terminal = True
     span = (0.0, float(grid[-1]))
-    breaks = sorted({0.0, *(b for b in (t0, 1.0) if 0 < b < span[1]), span[1]})
+    inner = (b for b in (rhs.initial_phase_end, 1.0) if 0 < b < span[1])
+    breaks = sorted({0.0, *inner, span[1]})
     v_out = np.empty(grid.shape)
     th_out = np.empty(grid.shape)
     y = [conditions.snatch_velocity, conditions.trajectory_angle]
@@ -146,12 +171,25 @@ def impulse_velocity(
         )
         if sol.status == -1 or sol.t_events[0].size:
             where = sol.t_events[0][0] if sol.t_events[0].size else hi
-            raise ExtractionError(
-                f"the velocity from the impulse falls to zero at T = {where:.3g}: the "
-                "force record, filling time and load mass do not agree"
-            )
+            raise ExtractionError(_stall_message(where, force_fit, conditions, tf))
         inside = (grid >= lo) & (grid <= hi)
         states = sol.sol(grid[inside])
         v_out[inside], th_out[inside] = states[0], states[1]
         y = sol.y[:, -1]
-    return VelocityHistory(grid, v_out, th_out, method)
+    return VelocityHistory(grid, v_out, th_out, "load_equation")
+
+
+def _stall_message(where, force_fit, conditions, tf) -> str:
+    """Why the load stops: the measured impulse against the load's momentum."""
+    momentum = conditions.suspended_mass * conditions.snatch_velocity
+    text = (
+        f"the velocity from the impulse falls to zero at T = {where:.3g}: the force "
+        "record, filling time and load mass do not agree"
+    )
+    if hasattr(force_fit, "impulse"):
+        impulse = tf * float(force_fit.impulse(1.0))
+        text += (
+            f" (impulse of the force to t_f: {impulse:.4g} N s; load momentum "
+            f"m_l v_s: {momentum:.4g} N s)"
+        )
+    return text

@@ -53,6 +53,15 @@ from parashock.physics.dynamics import (
 
 __all__ = ["solve_batch"]
 
+_SUMMARY_KEYS = (
+    "max_force",
+    "peak_time",
+    "filling_time",
+    "velocity_at_fill",
+    "opening_force_factor",
+    "initial_phase_end",
+)
+
 _STALL = 1e3  # residual sentinel of a pass whose load stopped (t_f far too large)
 
 
@@ -447,6 +456,37 @@ class _Chunk:
             hist = self._histories(derived, tf)
         return result, hist, failures
 
+    def solve(self, imposed, histories, tol, max_iterations):
+        """Filling times (or the imposed ones), the final pass, failed cases NaN.
+
+        A failing case may overflow: floating-point warnings are silenced here, and
+        every case with a non-finite state or force is reported by name.
+
+        Returns
+        -------
+        tuple
+            ``(summary, histories, failures, evaluations)``: summary columns and
+            history arrays with NaN for the failed cases, their reasons by index,
+            and the filling-time evaluations per case.
+        """
+        n = self.cases.n
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            if imposed is None:
+                tf, failures, evaluations = self.solve_filling_time(tol, max_iterations)
+            else:
+                tf, failures, evaluations = imposed, {}, np.zeros(n, dtype=int)
+            ok = np.isfinite(tf)
+            values, hist, run_failures = self.run(np.where(ok, tf, 1.0), histories)
+        failures.update({k: v for k, v in run_failures.items() if ok[k]})
+        bad = np.zeros(n, dtype=bool)
+        bad[list(failures)] = True
+        summary = {}
+        for key in _SUMMARY_KEYS:
+            summary[key] = np.where(bad, np.nan, np.asarray(values[key], dtype=float))
+        if hist is not None:
+            hist = {k: np.where(bad[:, None], np.nan, v) for k, v in hist.items()}
+        return summary, hist, failures, evaluations
+
     def _hermite_force(self, kind, T, k, idx, nodes, states, slopes, tf):
         """Force at T inside node interval k, on the cubic Hermite state interpolant."""
         t_lo = nodes[idx, k]
@@ -609,17 +649,8 @@ def solve_batch(
     function_list, pair_of_case = _as_list(functions, n)
     stack = _Stack(function_list)
     imposed = imposed_filling_times(filling_time, conditions, options)
-
-    keys = (
-        "max_force",
-        "peak_time",
-        "filling_time",
-        "velocity_at_fill",
-        "opening_force_factor",
-        "initial_phase_end",
-    )
-    summary = {k: np.full(n, np.nan) for k in keys}
-    all_histories: dict[str, list] = {}
+    summary = {k: np.full(n, np.nan) for k in _SUMMARY_KEYS}
+    chunk_histories: list[dict] = []
     failures: dict[int, str] = {}
     evaluations = np.zeros(n, dtype=int)
     starts = range(0, n, chunk_size)
@@ -628,52 +659,27 @@ def solve_batch(
 
         starts = tqdm(starts, desc="forward", unit="chunk")
     for start in starts:
-        stop = min(start + chunk_size, n)
-        cases = Cases.from_conditions(conditions[start:stop], options)
-        chunk = _Chunk(stack, pair_of_case[start:stop], cases, steps_per_interval)
-        # a failing case may overflow: floating-point warnings are silenced here,
-        # and every case with a non-finite state or force is reported by name below
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            if imposed is None:
-                tf, chunk_failures, evals = chunk.solve_filling_time(tol, max_iterations)
-                evaluations[start:stop] = evals
-            else:
-                tf, chunk_failures = imposed[start:stop].copy(), {}
-            ok = np.isfinite(tf)
-            tf_run = np.where(ok, tf, 1.0)
-            values, hist, run_failures = chunk.run(tf_run, histories)
-        chunk_failures.update({k: v for k, v in run_failures.items() if ok[k]})
-        bad = np.zeros(stop - start, dtype=bool)
-        bad[list(chunk_failures)] = True
-        for key in keys:
-            column = np.asarray(values[key], dtype=float).copy()
-            column[bad] = np.nan
-            summary[key][start:stop] = column
-        for k, why in chunk_failures.items():
-            failures[start + k] = why
+        part = slice(start, min(start + chunk_size, n))
+        cases = Cases.from_conditions(conditions[part], options)
+        chunk = _Chunk(stack, pair_of_case[part], cases, steps_per_interval)
+        tf = None if imposed is None else imposed[part].copy()
+        values, hist, chunk_failures, evals = chunk.solve(
+            tf, histories, tol, max_iterations
+        )
+        evaluations[part] = evals
+        for key in _SUMMARY_KEYS:
+            summary[key][part] = values[key]
+        failures.update({start + k: why for k, why in chunk_failures.items()})
         if hist is not None:
-            for key, value in hist.items():
-                value = np.array(value, dtype=float)
-                value[bad] = np.nan
-                all_histories.setdefault(key, []).append(value)
+            chunk_histories.append(hist)
     if failures and errors == "raise":
         k = min(failures)
         raise SolverError(
             f"{len(failures)} of {n} cases failed; case {k} "
             f"({case_label(conditions[k])}): {failures[k]}"
         )
-    hist_out = None
-    if histories:
-        hist_out = {}
-        for key, parts in all_histories.items():
-            width = max(p.shape[1] for p in parts)
-            padded = [
-                np.pad(p, ((0, 0), (0, width - p.shape[1])), constant_values=np.nan)
-                for p in parts
-            ]
-            hist_out[key] = np.concatenate(padded, axis=0)
     return BatchResult(
-        histories=hist_out,
+        histories=_joined_histories(chunk_histories) if histories else None,
         failures=failures,
         options=options,
         info={
@@ -683,3 +689,16 @@ def solve_batch(
         },
         **summary,
     )
+
+
+def _joined_histories(parts: list[dict]) -> dict[str, np.ndarray]:
+    """The chunks' histories as one array per column, rows padded with NaN."""
+    out = {}
+    for key in parts[0]:
+        width = max(p[key].shape[1] for p in parts)
+        padded = [
+            np.pad(p[key], ((0, 0), (0, width - p[key].shape[1])), constant_values=np.nan)
+            for p in parts
+        ]
+        out[key] = np.concatenate(padded, axis=0)
+    return out

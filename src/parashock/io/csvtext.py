@@ -32,6 +32,7 @@ __all__ = [
     "canonical_column",
     "quote_cell",
     "check_extra_unit",
+    "parse_number",
 ]
 
 RECORD_MAGIC = "# parashock record v1"
@@ -170,3 +171,39 @@ def check_extra_unit(unit: str, name: str, source, line) -> str:
                 f"unknown unit '{text}'", source=source, line=line, field=name
             ) from None
     return text
+
+
+def parse_number(cell: str, label: str, source, line: int) -> float:
+    """One numeric cell (stripped): a finite number, or NaN where it is empty.
+
+    Parameters
+    ----------
+    cell : str
+        The cell's text, stripped.
+    label : str
+        The column's name as written, for messages.
+    source : str or None
+        The file, for messages.
+    line : int
+        The cell's line in ``source``.
+
+    Returns
+    -------
+    float
+    """
+    if not cell:
+        return math.nan
+    try:
+        value = float(cell)
+    except ValueError:
+        raise TableError(
+            f"expected a number, found '{cell}'", source=source, line=line, field=label
+        ) from None
+    if not math.isfinite(value):
+        raise TableError(
+            f"expected a finite number, found '{cell}'",
+            source=source,
+            line=line,
+            field=label,
+        )
+    return value

@@ -126,19 +126,7 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
 
     path = Path(path)
     source = str(path)
-    try:
-        with path.open("rb") as fh:
-            signature = fh.read(8)
-    except FileNotFoundError:
-        raise FileFormatError("file not found", source=source) from None
-    except OSError as exc:
-        raise FileFormatError(f"cannot read ({exc.strerror})", source=source) from None
-    if signature != _SIGNATURE:
-        raise FileFormatError(
-            "expected an HDF5 file (signature \\x89HDF), found other data", source=source
-        )
-    records: list[TestRecord] = []
-    matrices: list[TestMatrix] = []
+    _check_signature(path, source)
     try:
         h5 = h5py.File(path, "r")
     except OSError as exc:
@@ -153,51 +141,59 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
                 source=source,
             )
         try:
-            for name in sorted(h5.get("records", {})):
-                g = h5["records"][name]
-                where = f"{source}:/records/{name}"
-                header = dict(json.loads(_attr_text(g.attrs["header"])))
-                columns = json.loads(_attr_text(g.attrs["columns"]))
-                table = pd.DataFrame(
-                    {c: np.asarray(g[c][()], dtype=float) for c, _, _ in columns}
-                )
-                units = {c: u for c, _, u in columns}
-                labels = {c: label for c, label, _ in columns}
-                records.append(
-                    TestRecord.from_parts(header, table, units, labels, source=where)
-                )
-            for name in sorted(h5.get("matrices", {})):
-                g = h5["matrices"][name]
-                where = f"{source}:/matrices/{name}"
-                columns = [tuple(c) for c in json.loads(_attr_text(g.attrs["columns"]))]
-                cells = {}
-                for key, _, unit in columns:
-                    data = g[key][()]
-                    if unit is None:
-                        cells[key] = pd.Series([_attr_text(v) for v in data], dtype=object)
-                    else:
-                        cells[key] = pd.Series(np.asarray(data, dtype=float))
-                table = pd.DataFrame(cells)
-                matrix_source = where
-                rows = matrix_records(
-                    _attr_text(g.attrs["name"]),
-                    columns,
-                    table,
-                    matrix_source,
-                    list(range(2, len(table) + 2)),
-                )
-                matrices.append(
-                    TestMatrix(
-                        name=_attr_text(g.attrs["name"]),
-                        columns=columns,
-                        table=table,
-                        records=rows,
-                        source=matrix_source,
-                    )
-                )
+            records = [
+                _read_record(h5["records"][name], f"{source}:/records/{name}")
+                for name in sorted(h5.get("records", {}))
+            ]
+            matrices = [
+                _read_matrix(h5["matrices"][name], f"{source}:/matrices/{name}")
+                for name in sorted(h5.get("matrices", {}))
+            ]
         except (KeyError, ValueError, TypeError) as exc:
             raise FileFormatError(
                 f"expected a parashock dataset layout, found a broken group ({exc})",
                 source=source,
             ) from None
     return records, matrices
+
+
+def _check_signature(path: Path, source: str) -> None:
+    """Refuse a missing file or one that does not start with the HDF5 signature."""
+    try:
+        with path.open("rb") as fh:
+            signature = fh.read(8)
+    except FileNotFoundError:
+        raise FileFormatError("file not found", source=source) from None
+    except OSError as exc:
+        raise FileFormatError(f"cannot read ({exc.strerror})", source=source) from None
+    if signature != _SIGNATURE:
+        raise FileFormatError(
+            "expected an HDF5 file (signature \\x89HDF), found other data", source=source
+        )
+
+
+def _read_record(group, where: str) -> TestRecord:
+    """One record group: header and column attributes, one dataset per column."""
+    header = dict(json.loads(_attr_text(group.attrs["header"])))
+    columns = json.loads(_attr_text(group.attrs["columns"]))
+    table = pd.DataFrame({c: np.asarray(group[c][()], dtype=float) for c, _, _ in columns})
+    units = {c: u for c, _, u in columns}
+    labels = {c: label for c, label, _ in columns}
+    return TestRecord.from_parts(header, table, units, labels, source=where)
+
+
+def _read_matrix(group, where: str) -> TestMatrix:
+    """One matrix group: text columns as strings, quantities as floats."""
+    columns = [tuple(c) for c in json.loads(_attr_text(group.attrs["columns"]))]
+    cells = {}
+    for key, _, unit in columns:
+        data = group[key][()]
+        if unit is None:
+            cells[key] = pd.Series([_attr_text(v) for v in data], dtype=object)
+        else:
+            cells[key] = pd.Series(np.asarray(data, dtype=float))
+    table = pd.DataFrame(cells)
+    name = _attr_text(group.attrs["name"])
+    # the rows' "lines" are those the matrix would have as CSV (header on line 1)
+    rows = matrix_records(name, columns, table, where, list(range(2, len(table) + 2)))
+    return TestMatrix(name=name, columns=columns, table=table, records=rows, source=where)

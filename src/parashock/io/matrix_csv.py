@@ -24,6 +24,7 @@ from parashock.io.csvtext import (
     check_extra_unit,
     format_number,
     parse_label,
+    parse_number,
     quote_cell,
     read_text,
     split_row,
@@ -113,23 +114,43 @@ def matrix_records(
 def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> TestMatrix:
     """Read a test matrix from an open text buffer (see :func:`read_matrix`)."""
     text = buffer if isinstance(buffer, str) else buffer.read()
-    lines = text.splitlines()
     numbered = [
-        (i + 1, s) for i, s in enumerate(lines) if s.strip() and not s.startswith("#")
+        (i + 1, s)
+        for i, s in enumerate(text.splitlines())
+        if s.strip() and not s.startswith("#")
     ]
     if not numbered:
         raise TableError("expected a test matrix table, found an empty file", source=source)
     header_line, header_text = numbered[0]
+    columns = _parse_matrix_header(header_text, header_line, source)
+    table, row_lines = _parse_matrix_rows(numbered[1:], columns, header_line, source)
+    for k, test_id in enumerate(str(x).strip() for x in table["test_id"]):
+        if not test_id:
+            raise MissingFieldError(
+                "expected a test_id in every row, found an empty cell",
+                source=source,
+                line=row_lines[k],
+                field="test_id",
+            )
+    stem = name or (Path(source).stem if source else "matrix")
+    records = matrix_records(stem, columns, table, source, row_lines)
+    return TestMatrix(
+        name=stem, columns=columns, table=table, records=records, source=source
+    )
+
+
+def _parse_matrix_header(text: str, line: int, source) -> list[tuple]:
+    """``(key, label, unit)`` per column; ``unit`` is ``None`` for text columns."""
     columns: list[tuple[str, str, str | None]] = []
     seen: set[str] = set()
-    for label in split_row(header_text):
-        name_part, _, unit = parse_label(label, source, header_line, allow_text=True)
+    for label in split_row(text):
+        name_part, _, unit = parse_label(label, source, line, allow_text=True)
         key = name_part.strip().lower().replace(" ", "_")
         if key in seen:
             raise TableError(
                 f"expected each column once, found '{key}' twice",
                 source=source,
-                line=header_line,
+                line=line,
                 field=key,
             )
         seen.add(key)
@@ -138,35 +159,40 @@ def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> 
                 raise UnitError(
                     f"expected no unit for the text column '{key}', found '[{unit}]'",
                     source=source,
-                    line=header_line,
+                    line=line,
                     field=key,
                 )
             columns.append((key, name_part, None))
             continue
-        kind = QUANTITY_FIELDS.get(key)
         if unit is None:
             raise UnitError(
                 f"expected a column header '{name_part} [unit]', found no unit",
                 source=source,
-                line=header_line,
+                line=line,
                 field=key,
             )
+        kind = QUANTITY_FIELDS.get(key)
         unit = (
-            parse_unit(unit, kind, field=key, source=source, line=header_line)
+            parse_unit(unit, kind, field=key, source=source, line=line)
             if kind
-            else check_extra_unit(unit, key, source, header_line)
+            else check_extra_unit(unit, key, source, line)
         )
         columns.append((key, name_part, unit))
     if "test_id" not in seen:
         raise MissingFieldError(
             "expected a 'test_id' column, found none",
             source=source,
-            line=header_line,
+            line=line,
             field="test_id",
         )
+    return columns
+
+
+def _parse_matrix_rows(numbered, columns, header_line: int, source):
+    """The rows as a table (text as written, numbers with NaN where empty)."""
     cells: dict[str, list] = {key: [] for key, _, _ in columns}
     row_lines = []
-    for lineno, row_text in numbered[1:]:
+    for lineno, row_text in numbered:
         row = split_row(row_text)
         if len(row) != len(columns):
             raise TableError(
@@ -176,28 +202,7 @@ def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> 
             )
         for (key, label, unit), cell in zip(columns, row, strict=True):
             cell = cell.strip()
-            if unit is None:
-                cells[key].append(cell)
-                continue
-            if not cell:
-                cells[key].append(math.nan)
-                continue
-            try:
-                value = float(cell)
-            except ValueError:
-                raise TableError(
-                    f"expected a number, found '{cell}'",
-                    source=source,
-                    line=lineno,
-                    field=label,
-                ) from None
-            if not math.isfinite(value):
-                raise TableError(
-                    f"expected a finite number, found '{cell}'",
-                    source=source,
-                    line=lineno,
-                    field=label,
-                )
+            value = cell if unit is None else parse_number(cell, label, source, lineno)
             cells[key].append(value)
         row_lines.append(lineno)
     if not row_lines:
@@ -212,20 +217,7 @@ def parse_matrix(buffer, source: str | None = None, name: str | None = None) -> 
             for key, _, unit in columns
         }
     )
-    ids = [str(x).strip() for x in table["test_id"]]
-    for k, test_id in enumerate(ids):
-        if not test_id:
-            raise MissingFieldError(
-                "expected a test_id in every row, found an empty cell",
-                source=source,
-                line=row_lines[k],
-                field="test_id",
-            )
-    stem = name or (Path(source).stem if source else "matrix")
-    records = matrix_records(stem, columns, table, source, row_lines)
-    return TestMatrix(
-        name=stem, columns=columns, table=table, records=records, source=source
-    )
+    return table, row_lines
 
 
 def read_matrix(path) -> TestMatrix:

@@ -37,6 +37,7 @@ from parashock.io.csvtext import (
     check_extra_unit,
     format_number,
     parse_label,
+    parse_number,
     quote_cell,
     read_text,
     split_row,
@@ -224,55 +225,67 @@ def _parse_table(
     lines: list[str], first_line: int, source: str | None
 ) -> tuple[pd.DataFrame, dict[str, str], dict[str, str]]:
     """Parse a record's table: a header row of labelled columns, then numbers."""
-    header_line = first_line
-    labels_raw = split_row(lines[0].rstrip("\r\n"))
+    canon, units, labels = _parse_column_header(lines[0], first_line, source)
+    array, line_numbers = _parse_rows(lines[1:], first_line, canon, labels, source)
+    _check_samples(array, canon, labels, line_numbers, source)
+    return pd.DataFrame(array, columns=canon), units, labels
+
+
+def _parse_column_header(text: str, line: int, source):
+    """Column keys, units and source names of the table's header row, checked."""
+    labels_raw = split_row(text.rstrip("\r\n"))
     canon: list[str] = []
     units: dict[str, str] = {}
     labels: dict[str, str] = {}
     for label in labels_raw:
-        name, _, unit = parse_label(label, source, header_line)
+        name, _, unit = parse_label(label, source, line)
         key = canonical_column(name)
-        kind = COLUMNS.get(key)
         if key in labels:
             raise TableError(
                 f"expected each column once, found '{key}' twice ('{labels[key]}' and "
                 f"'{name}')",
                 source=source,
-                line=header_line,
+                line=line,
                 field=key,
             )
+        kind = COLUMNS.get(key)
         if kind:
-            units[key] = parse_unit(unit, kind, field=name, source=source, line=header_line)
+            units[key] = parse_unit(unit, kind, field=name, source=source, line=line)
         else:
-            units[key] = check_extra_unit(unit, name, source, header_line)
+            units[key] = check_extra_unit(unit, name, source, line)
         labels[key] = name
         canon.append(key)
     if "time" not in labels:
         raise MissingFieldError(
             f"expected a 'time [unit]' column, found columns {', '.join(labels_raw)}",
             source=source,
-            line=header_line,
+            line=line,
             field="time",
         )
     if "projected_area" in labels and "projected_diameter" in labels:
         raise TableError(
             "expected 'projected_area' or 'projected_diameter', found both",
             source=source,
-            line=header_line,
+            line=line,
             field="projected_diameter",
         )
     if not ({"force", "projected_area", "projected_diameter"} & set(labels)):
         raise MissingFieldError(
             "expected a 'force' or 'projected_area' column, found neither",
             source=source,
-            line=header_line,
+            line=line,
             field="force",
         )
+    return canon, units, labels
+
+
+def _parse_rows(lines, header_line: int, canon, labels, source):
+    """The data rows as an array (NaN for empty cells) and each row's line number."""
     width = len(canon)
     rows: list[list[float]] = []
     line_numbers: list[int] = []
-    for offset, text in enumerate(lines[1:], start=1):
-        lineno = first_line + offset
+    for offset, text in enumerate(lines, start=1):
+        lineno = header_line + offset
         stripped = text.strip()
         if not stripped or stripped.startswith("#"):
             continue
@@ -284,37 +297,12 @@ def _parse_table(
                 source=source,
                 line=lineno,
             )
-        values = []
-        for key, cell in zip(canon, cells, strict=True):
-            cell = cell.strip()
-            if not cell:
-                if key == "time":
-                    raise TableError(
-                        "expected a time in every row, found an empty cell",
-                        source=source,
-                        line=lineno,
-                        field="time",
-                    )
-                values.append(math.nan)
-                continue
-            try:
-                value = float(cell)
-            except ValueError:
-                raise TableError(
-                    f"expected a number, found '{cell}'",
-                    source=source,
-                    line=lineno,
-                    field=labels[key],
-                ) from None
-            if not math.isfinite(value):
-                raise TableError(
-                    f"expected a finite number, found '{cell}'",
-                    source=source,
-                    line=lineno,
-                    field=labels[key],
-                )
-            values.append(value)
-        rows.append(values)
+        rows.append(
+            [
+                _parse_cell(cell.strip(), key, labels[key], source, lineno)
+                for key, cell in zip(canon, cells, strict=True)
+            ]
+        )
         line_numbers.append(lineno)
     if not rows:
         raise TableError(
@@ -322,8 +310,23 @@ def _parse_table(
             source=source,
             line=header_line,
         )
-    array = np.array(rows, dtype=float)
-    table = pd.DataFrame(array, columns=canon)
+    return np.array(rows, dtype=float), line_numbers
+
+
+def _parse_cell(cell: str, key: str, label: str, source, line: int) -> float:
+    """One cell: a finite number, or NaN where empty (never for ``time``)."""
+    if not cell and key == "time":
+        raise TableError(
+            "expected a time in every row, found an empty cell",
+            source=source,
+            line=line,
+            field="time",
+        )
+    return parse_number(cell, label, source, line)
+
+
+def _check_samples(array, canon, labels, line_numbers, source) -> None:
+    """Time strictly increasing; projected areas and diameters not negative."""
     time = array[:, canon.index("time")]
     steps = np.diff(time)
     if np.any(steps <= 0):
@@ -335,7 +338,7 @@ def _parse_table(
             field=labels["time"],
         )
     for key in ("projected_area", "projected_diameter"):
-        if key in table:
+        if key in canon:
             column = array[:, canon.index(key)]
             negative = np.flatnonzero(column < 0)
             if negative.size:
@@ -346,7 +349,6 @@ def _parse_table(
                     line=line_numbers[k],
                     field=labels[key],
                 )
-    return table, units, labels
 
 
 def parse_record(buffer, source: str | None = None) -> TestRecord:
