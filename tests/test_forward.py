@@ -162,7 +162,7 @@ def test_summary_quantities(truth_pair, usaf44):
     h = res.history
     assert res.max_force == pytest.approx(h["force"].max(), rel=1e-3)
     assert res.max_force >= h["force"].max()
-    # METHOD: C_k = F_max / (0.5 rho v_s^2 C_Dp Sp_max), Sp_max = 0.420 pi D0^2 / 4
+    # the method: C_k = F_max / (0.5 rho v_s^2 C_Dp Sp_max), Sp_max = 0.420 pi D0^2 / 4
     sp_max = 0.420 * np.pi * usaf44.nominal_diameter**2 / 4
     q = 0.5 * usaf44.air_density * usaf44.snatch_velocity**2
     assert res.opening_force_factor == pytest.approx(

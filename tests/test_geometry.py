@@ -17,7 +17,7 @@ from parashock.physics.geometry import (
 
 
 def test_check_values_of_method():
-    # METHOD.md, ellipsoidal cap, D0 = Ls = 1; values given to 5 decimals
+    # the method's check values (docs), ellipsoidal cap, D0 = Ls = 1, to 5 decimals
     g = CanopyGeometry(1.0)
     assert g.max_projected_diameter == pytest.approx(0.64807, abs=5e-6)
     d, _, _, _ = g.evaluate(0.5)

@@ -1,4 +1,4 @@
-"""Record, matrix and dataset I/O: the format of FORMAT.md, its errors, round trips."""
+"""Record, matrix and dataset I/O: the record format, its errors, round trips."""
 
 import math
 import shutil
@@ -120,7 +120,7 @@ def test_valid_record_reads():
     assert c.suspended_mass == pytest.approx(439 * 4.4482216152605 / 9.80665, rel=1e-15)
     assert c.snatch_velocity == pytest.approx(225 * 0.3048, rel=1e-15)
     assert c.filling_time == 0.93
-    # defaults of FORMAT.md
+    # defaults of the record format
     assert c.line_length == c.nominal_diameter
     assert c.parachute_mass == 0
     assert c.trajectory_angle == pytest.approx(math.pi / 2)

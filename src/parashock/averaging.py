@@ -473,6 +473,12 @@ def derive(
     Returns
     -------
     DerivedFunctions
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Section V.
     """
     if method not in METHODS:
         raise OptionsError(

@@ -366,7 +366,7 @@ def _configure_validate(p):
         choices=(*MODES, "both"),
         default="prescribed_area",
         help="forward mode(s) of the predictions (default prescribed_area; "
-        "both: side by side, prescribed_area in the FORMAT columns)",
+        "both: side by side, prescribed_area in the report's required columns)",
     )
     p.add_argument("--out", required=True, help="report CSV, one row per test")
     p.add_argument(

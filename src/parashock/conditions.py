@@ -2,25 +2,24 @@
 
 Nomenclature (the same names are used throughout parashock):
 
-=========================  ======  ====================================================
-name                       symbol  meaning [unit]
-=========================  ======  ====================================================
-``nominal_diameter``       D0      nominal canopy diameter [m]
-``suspension_line_length`` Ls      suspension line length [m] (default D0)
-``suspended_mass``         m_l     load mass W/g [kg]
-``parachute_mass``         m_p     parachute mass [kg] (default 0)
-``snatch_velocity``        v_s     system velocity at the start of inflation [m/s]
-``air_density``            rho     air density at the test altitude [kg/m^3]
-``filling_time``           t_f     filling time [s]
-``trajectory_angle``       theta   trajectory angle from the vertical [rad]
-``load_drag_area``         (CDS)_l drag area of the load [m^2] (default 0)
-``drag_coefficient``       C_Dp    drag coefficient on the projected area [-]
-``trajectory``             -       ``"free"`` (field drop, Eq. 3 bends the path) or
-                                   ``"fixed"`` (guided load, wind tunnel: theta const.)
-``projected_area``         Sp      projected canopy area [m^2]
-``area_ratio``             a       Sp / Sp_max [-]
-``inflow_ratio``           phi     net inflow velocity over system velocity [-]
-=========================  ======  ====================================================
+==========================  =======  ====================================================
+name                        symbol   meaning [unit]
+==========================  =======  ====================================================
+``nominal_diameter``        D0       nominal canopy diameter [m]
+``suspension_line_length``  Ls       suspension line length [m] (default D0)
+``suspended_mass``          m_l      load mass W/g [kg]
+``parachute_mass``          m_p      parachute mass [kg] (default 0)
+``snatch_velocity``         v_s      system velocity at the start of inflation [m/s]
+``air_density``             rho      air density at the test altitude [kg/m^3]
+``filling_time``            t_f      filling time [s]
+``trajectory_angle``        theta    trajectory angle from the vertical [rad]
+``load_drag_area``          (CDS)_l  drag area of the load [m^2] (default 0)
+``drag_coefficient``        C_Dp     drag coefficient on the projected area [-]
+``trajectory``              -        ``"free"`` (field drop) or ``"fixed"`` (guided load)
+``projected_area``          Sp       projected canopy area [m^2]
+``area_ratio``              a        Sp / Sp_max [-]
+``inflow_ratio``            phi      net inflow velocity over system velocity [-]
+==========================  =======  ====================================================
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Modelling options shared by extraction and the forward solver.
 
-Every choice ``METHOD.md`` leaves open is one field here, with the default it names,
-so that extraction and the forward model use the same model of the canopy.
+Every choice the method leaves open (docs: "The method") is one field here, with the
+default it names, so that extraction and the forward model use the same model of the
+canopy.
 """
 
 from __future__ import annotations

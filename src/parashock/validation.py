@@ -85,14 +85,14 @@ class ValidationReport:
         return summary(self.table, self.modes)
 
     def to_frame(self, units: str = "imperial", primary: str | None = None) -> pd.DataFrame:
-        """The report as written by ``parashock validate``: FORMAT.md's columns first.
+        """The report as written by ``parashock validate``, the format's columns first.
 
         Parameters
         ----------
         units : {"imperial", "si"}, optional
             Units of the quantities.
         primary : str, optional
-            The mode of FORMAT.md's required columns (default: the first mode);
+            The mode of the format's required columns (default: the first mode);
             the other mode's columns follow with a ``<mode>_`` prefix.
         """
         from parashock.io.tables import unit_table
@@ -274,6 +274,12 @@ def validate(
     Returns
     -------
     ValidationReport
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Table 1.
     """
     options = options or ModelOptions()
     tests = list(tests)

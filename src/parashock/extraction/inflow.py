@@ -79,6 +79,12 @@ def inflow_ratio(
     -------
     numpy.ndarray
         phi (NaN where S_in = 0). [-]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 11-12.
     """
     v_in = inflow_velocity(
         volume_rate, inlet_area_ratio, max_volume, nominal_area, filling_time

@@ -89,6 +89,12 @@ def impulse_velocity(
     Returns
     -------
     VelocityHistory
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 7.
     """
     options = options or ModelOptions()
     grid = np.asarray(T, dtype=float)

@@ -638,6 +638,12 @@ def solve_batch(
     Returns
     -------
     BatchResult
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 2-6, 13-19.
     """
     options = options or ModelOptions()
     conditions = [conditions] if isinstance(conditions, Conditions) else list(conditions)

@@ -73,6 +73,12 @@ def solve(
         If the integration fails (the message names the case and the reason).
     ConditionsError
         If the conditions or the filling-time choice are not usable.
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 2-6, 13-19.
     """
     options = options or ModelOptions()
     if lines is not None:

@@ -4,7 +4,7 @@ The reference solver (:mod:`parashock.forward.reference`) and the two-body solve
 (:mod:`parashock.forward.twobody`) share this orchestration: the integration runs in
 T = t / t_f over the segments [0, T_0] (initial phase), [T_0, 1] (inflation) and
 [1, T_end] (open canopy), since a(T) and its derivative have kinks at their ends, and
-t_f is the root of the continuity condition (METHOD, "Filling time from continuity"):
+t_f is the root of the continuity condition (docs: "The method"):
 
 - ``prescribed_area``: V(1) - V(0) = t_f * integral_0^1 S_in phi v dT, with the
   integral carried as the state ``inflow_integral``;

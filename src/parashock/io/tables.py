@@ -84,7 +84,7 @@ def condition_lines(conditions, units: str) -> dict[str, str]:
 
 
 def format_extraction(result, units: str = "imperial") -> str:
-    """The per-test extraction table (FORMAT.md "Extraction tables")."""
+    """The per-test extraction table (docs: "Record formats", "Extraction tables")."""
     table = result.table
     u = unit_table(units)
     diag = result.diagnostics()

@@ -307,6 +307,12 @@ def dynamics(
     Dynamics
         dv/dt [m/s^2], dtheta/dt [rad/s], force F [N], m_i, m_a [kg], Sp [m^2], and
         dm_i/dt + dm_a/dt [kg/s].
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 2, 3, 5, 13 and 14.
     """
     options = cases.options
     m_sys = cases.system_mass
@@ -363,6 +369,12 @@ def continuity_rate(cases: Cases, diameter, inflow_ratio, v, *, hold: bool = Fal
     -------
     tuple of numpy.ndarray
         ``(Dp used [m], dDp/dt [m/s])``.
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 4, 6 and 11.
     """
     dp_max = cases.geometry.max_projected_diameter
     dp = np.minimum(diameter, dp_max)

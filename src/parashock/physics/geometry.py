@@ -2,7 +2,7 @@
 
 The inflating canopy is a cap of diameter Dp on a truncated cone whose sides lie
 along the suspension lines. The cloth from apex to skirt has length D0/2: the cap's
-meridian arc ``k_a Dp`` plus the cone's slant. With ``s = Ls + D0/2 - k_a Dp``:
+meridian arc ``k_a Dp`` plus the cone's slant. With ``s = Ls + D0/2 - k_a Dp``::
 
     d = Ls Dp / s                                                    (Eq. 21)
     V = (pi/12) [k_v Dp^3 + Dp^2 sqrt(s^2 - Dp^2/4) - d^2 sqrt(Ls^2 - d^2/4)]
@@ -149,6 +149,12 @@ def inlet_diameter(
     -------
     float or numpy.ndarray
         Inlet diameter d = Ls Dp / (Ls + D0/2 - k_a Dp). [m]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 21.
     """
     return CanopyGeometry(nominal_diameter, line_length, cap).inlet_diameter(
         projected_diameter
@@ -175,6 +181,12 @@ def canopy_volume(
     -------
     float or numpy.ndarray
         Volume V. [m^3]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 8 and 20.
     """
     return CanopyGeometry(nominal_diameter, line_length, cap).volume(projected_diameter)
 
@@ -199,6 +211,12 @@ def canopy_volume_derivative(
     -------
     float or numpy.ndarray
         dV/dDp. [m^2]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 20.
     """
     return CanopyGeometry(nominal_diameter, line_length, cap).volume_derivative(
         projected_diameter

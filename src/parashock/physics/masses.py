@@ -46,6 +46,12 @@ def included_mass(area_ratio, air_density, max_volume):
     -------
     float or numpy.ndarray
         m_i. [kg]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 15-16.
     """
     a = np.asarray(area_ratio, dtype=float)
     return air_density * max_volume * a**1.5
@@ -78,6 +84,12 @@ def apparent_mass(
     -------
     float or numpy.ndarray
         m_a. [kg]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 17-19.
     """
     return added_masses(
         area_ratio, 0.0, air_density, max_volume, model, dimensionless_time
@@ -98,6 +110,12 @@ def included_mass_eq16(area_ratio, area_rate, air_density, max_volume):
     -------
     tuple of numpy.ndarray
         ``(m_i, dm_i/dT)``. [kg]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 16.
     """
     scale = air_density * max_volume
     root = np.sqrt(area_ratio)
@@ -122,6 +140,12 @@ def apparent_mass_eq19_instantaneous(area_ratio, area_rate, scale, dimensionless
     -------
     tuple of numpy.ndarray
         ``(m_a, dm_a/dT)``. [kg]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 19.
     """
     root = np.sqrt(area_ratio)
     m_a = 0.375 * scale * area_ratio * area_ratio * root
@@ -146,6 +170,12 @@ def apparent_mass_eq19_full(area_ratio, area_rate, scale, dimensionless_time):
     -------
     tuple of numpy.ndarray
         ``(m_a, dm_a/dT)``. [kg]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 19.
     """
     return 0.375 * scale * area_ratio, 0.375 * scale * area_rate
 
@@ -170,6 +200,12 @@ def apparent_mass_eq17(area_ratio, area_rate, scale, dimensionless_time):
     -------
     tuple of numpy.ndarray
         ``(m_a, dm_a/dT)``. [kg]
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eq. 17.
     """
     if dimensionless_time is None:
         raise OptionsError("the 'linear' apparent mass (Eq. 17) needs the time T")
@@ -221,6 +257,12 @@ def added_masses(
     -------
     tuple of numpy.ndarray
         ``(m_i, m_a, dm_i/dT, dm_a/dT)`` in [kg].
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 16-19.
     """
     try:
         apparent = APPARENT_MASS_FUNCTIONS[model]

@@ -4,7 +4,7 @@ The toolkit's reference dataset (``datasets/usaf-synthetic``) is manufactured: t
 USAF Data Bank records the paper used are not available. Each record is made in
 three steps, all documented here and in the dataset's README:
 
-1. **Truth.** The ``continuity`` forward mode (METHOD.md), driven by an inflow
+1. **Truth.** The ``continuity`` forward mode (docs: "The method"), driven by an inflow
    function of plausible shape for solid flat circular canopies,
    phi(T) = [phi_1 + (1 - phi_1)(1 - T)^p] (1 + e_L T), phi(0) = 1, falling as the
    canopy fills. Each test draws its own phi_1, p and e_L (shape and level, a few to
@@ -66,8 +66,8 @@ DEFAULT_SEED = 2026
 SNATCH_DRAG_COEFFICIENT = 0.75
 """C_D0 of the full-open canopy on its nominal area that scales the snatch force at
 T = 0 (snatch force = ``snatch_fraction`` q_s C_D0 S0): the nominal C_D0 of a solid
-flat circular canopy, C_Dp Sp_max/S0 = 1.786 x 0.420 = 0.750 (METHOD, "Published
-facts"; Knacke's manual gives 0.75-0.80). [-]"""
+flat circular canopy, C_Dp Sp_max/S0 = 1.786 x 0.420 = 0.750 (docs: "The method",
+"Published facts"; Knacke's manual gives 0.75-0.80). [-]"""
 
 
 @dataclass(frozen=True)
