@@ -33,9 +33,13 @@ class ModelOptions:
         reaches Dp_max.
     cap : {"ellipsoidal", "hemispherical"}, optional
         Cap of the geometric canopy model (Eqs. 20-21 or Eq. 8).
-    apparent_mass : {"instantaneous", "full", "linear"}, optional
+    apparent_mass : {"instantaneous", "full", "linear", "none"}, optional
         Apparent-mass model: Eq. 19 with the instantaneous m_i (default), with the
-        full-inflation m_i, or Eq. 17.
+        full-inflation m_i, Eq. 17, or none (m_a = 0).
+    included_mass : bool, optional
+        Include the air mass inside the canopy, Eq. 16 (default). ``False`` drops
+        it: with ``apparent_mass="none"``, no gravity, T_0 = 0 and a(T) = T^n the
+        model is Pflanz's (:mod:`parashock.baselines`).
     initial_phase : {"fixed", "transit"}, optional
         End of the initial (unfurling) phase: ``T_0 = initial_phase_end``
         (default 0.15) or ``T_0 = D0 / (2 v_s t_f)``, the time air takes from skirt
@@ -57,6 +61,7 @@ class ModelOptions:
     mode: str = "prescribed_area"
     cap: str = "ellipsoidal"
     apparent_mass: str = "instantaneous"
+    included_mass: bool = True
     initial_phase: str = "fixed"
     initial_phase_end: float = 0.15
     initial_drag_area: float | None = None

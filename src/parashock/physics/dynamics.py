@@ -243,6 +243,7 @@ class Dynamics:
 def mass_terms(cases: Cases, T, area_ratio, area_rate, *, inflating, open_canopy=False):
     """Included and apparent masses and their T-rate, zero in the initial phase.
 
+    The included mass is zero throughout with ``options.included_mass = False``.
     With ``open_canopy`` (T > 1) the masses keep their full-inflation values and
     their rate is zero.
 
@@ -261,6 +262,8 @@ def mass_terms(cases: Cases, T, area_ratio, area_rate, *, inflating, open_canopy
     )
     inflating = np.asarray(inflating, dtype=bool)
     zero = np.zeros_like(m_i)
+    if not cases.options.included_mass:
+        m_i, dm_i = zero, zero
     rate = zero if open_canopy else np.where(inflating, dm_i + dm_a, zero)
     return np.where(inflating, m_i, zero), np.where(inflating, m_a, zero), rate
 

@@ -7,8 +7,9 @@ With the area ratio a = Sp / Sp_max = (Dp / Dp_max)^2:
 
 Eq. 19 with the instantaneous m_i is the default (``"instantaneous"``); the
 full-inflation reading ``m_a = (3/8) rho V_max a`` (``"full"``) and Eq. 17,
-``m_a = 0.25 T pi rho (Dp/2)^3`` (``"linear"``), are selectable. Beyond T = 1 the
-canopy is fully open: a = 1 and the masses stay constant.
+``m_a = 0.25 T pi rho (Dp/2)^3`` (``"linear"``), are selectable, and ``"none"``
+(no apparent mass, as in Pflanz's method). Beyond T = 1 the canopy is fully open:
+a = 1 and the masses stay constant.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ __all__ = [
     "apparent_mass_eq17",
     "apparent_mass_eq19_full",
     "apparent_mass_eq19_instantaneous",
+    "apparent_mass_none",
     "added_masses",
 ]
 
@@ -219,10 +221,32 @@ def apparent_mass_eq17(area_ratio, area_rate, scale, dimensionless_time):
     return m_a, dm_a
 
 
+def apparent_mass_none(area_ratio, area_rate, scale, dimensionless_time):
+    """No apparent mass, m_a = 0: the classic methods' assumption (Pflanz).
+
+    Parameters
+    ----------
+    area_ratio, area_rate : array_like
+        a and da/dT. [-]
+    scale : array_like
+        rho V_max. [kg]
+    dimensionless_time : array_like or None
+        T (not used). [-]
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(0, 0)``. [kg]
+    """
+    zero = np.zeros(np.broadcast(area_ratio, scale).shape)
+    return zero, zero
+
+
 APPARENT_MASS_FUNCTIONS = {
     "instantaneous": apparent_mass_eq19_instantaneous,
     "full": apparent_mass_eq19_full,
     "linear": apparent_mass_eq17,
+    "none": apparent_mass_none,
 }
 """The apparent-mass models by name: ``f(a, da/dT, rho V_max, T) -> (m_a, dm_a/dT)``."""
 
