@@ -176,3 +176,40 @@ def test_help_lists_only_real_commands():
     assert result.returncode == 0
     for name in ("convert", "extract", "predict"):
         assert name in result.stdout
+
+
+def test_predict_gives_the_classic_estimates_beside_its_own(table, capsys):
+    from conftest import USAF44
+
+    from parashock.atmosphere import air_density
+    from parashock.baselines import knacke, pflanz
+
+    assert main([*PREDICT, "--functions", str(table), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["baselines"]
+    case = USAF44.replace(filling_time=None, air_density=air_density(6075 * 0.3048))
+    lbf = 4.4482216152605
+    # no measured t_f: both take Knacke's filling distance, t_f = 8 D0 / v_s
+    for name, method in (("pflanz", pflanz), ("knacke", knacke)):
+        expected = method(case, filling_distance=8.0)
+        item = out[name]
+        assert item["max_force"]["unit"] == "lbf"
+        assert item["max_force"]["value"] == pytest.approx(
+            expected.max_force[0] / lbf, rel=1e-12
+        )
+        assert item["filling_time"]["value"] == pytest.approx(8 * 28 / 225, rel=1e-12)
+        assert item["reduction_factor"] == pytest.approx(expected.reduction_factor[0])
+    assert out["knacke"]["opening_force_coefficient"] == 1.7
+    # the text form lists them under the model's estimate
+    assert main([*PREDICT, "--functions", str(table), "--pflanz-exponent", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "classic estimates:" in text and "pflanz" in text and "C_x = 1.7" in text
+
+
+@pytest.mark.parametrize(
+    ("option", "word"),
+    [("--pflanz-exponent", "exponent n > 0"), ("--filling-distance", "filling distance")],
+)
+def test_predict_refuses_bad_classic_settings(table, capsys, option, word):
+    assert main([*PREDICT, "--functions", str(table), option, "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0]

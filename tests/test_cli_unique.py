@@ -136,6 +136,32 @@ def test_leave_one_out_on_the_command_line(small, tmp_path, capsys):
     assert len(pd.read_csv(report)) == len(SUBSET)
 
 
+def test_validate_reports_the_classic_methods_beside_the_model(small, tmp_path, capsys):
+    from parashock.baselines import classic_estimates
+    from parashock.io import read_dataset
+
+    report, figures = tmp_path / "r.csv", tmp_path / "figs"
+    args = ["validate", str(small), "--mode", "both", "--baselines", "--out", str(report)]
+    assert main([*args, "--figures", str(figures)]) == 0
+    text = capsys.readouterr().out
+    assert "Pflanz: RMS deviation" in text and "Knacke: RMS deviation" in text
+    frame = pd.read_csv(report)
+    tests = list(read_dataset(small))
+    expected = classic_estimates([t.conditions for t in tests])
+    lbf = 4.4482216152605
+    for name in ("pflanz", "knacke"):
+        np.testing.assert_allclose(
+            frame[f"max_force_{name} [lbf]"], expected[name].max_force / lbf, rtol=1e-5
+        )
+        measured = frame["max_force_measured [lbf]"]
+        np.testing.assert_allclose(
+            frame[f"deviation_{name} [%]"],
+            100 * (frame[f"max_force_{name} [lbf]"] - measured) / measured,
+            atol=2e-3,  # percent; the report writes 6 significant digits
+        )
+    assert (figures / "opening-force-chart.png").stat().st_size > 10_000
+
+
 def test_validate_and_predict_use_the_shipped_tables(small, tmp_path, capsys):
     assert all(shipped_functions_path(m) is not None for m in SHIPPED_FUNCTIONS)
     assert (

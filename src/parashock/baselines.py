@@ -63,7 +63,13 @@ __all__ = [
     "opening_force_coefficient",
     "mass_ratio",
     "full_open_drag_area",
+    "classic_estimates",
+    "chart_curves",
+    "METHODS",
 ]
+
+METHODS = ("pflanz", "knacke")
+"""The classic methods, in the order reports list them."""
 
 PFLANZ_EXPONENT = 2.0
 """n of the drag-area growth (C_D S)(t) = (C_D S)_0 (t/t_f)^n used by default for
@@ -194,8 +200,10 @@ def ballistic_parameter(mass, air_density, drag_area, snatch_velocity, filling_t
     numpy.ndarray
         A. [-]
     """
-    return 2 * np.asarray(mass, dtype=float) / (
-        air_density * drag_area * snatch_velocity * filling_time
+    return (
+        2
+        * np.asarray(mass, dtype=float)
+        / (air_density * drag_area * snatch_velocity * filling_time)
     )
 
 
@@ -413,3 +421,80 @@ def mass_ratio(conditions, cap: str = "ellipsoidal") -> np.ndarray:
     drag_area = full_open_drag_area(cases, cap)
     rho = _column(cases, "air_density")
     return rho * drag_area**1.5 / _column(cases, "suspended_mass")
+
+
+def classic_estimates(
+    conditions,
+    *,
+    exponent: float = PFLANZ_EXPONENT,
+    opening_force_coefficient: float = KNACKE_OPENING_FORCE_COEFFICIENT,
+    filling_distance: float | None = KNACKE_FILLING_DISTANCE,
+    cap: str = "ellipsoidal",
+) -> dict[str, ClassicEstimate]:
+    """Both classic estimates of the cases, with the same n and filling times.
+
+    Cases without a measured filling time take t_f = n_fill D0 / v_s in both
+    methods (``filling_distance``, Knacke's 8 by default).
+
+    Parameters
+    ----------
+    conditions : Conditions or sequence of Conditions
+        The cases.
+    exponent : float, optional
+        n of the drag-area growth. [-]
+    opening_force_coefficient : float, optional
+        C_x of Knacke's method. [-]
+    filling_distance : float, optional
+        n_fill for cases without a measured filling time. [-]
+    cap : str, optional
+        The canopy model's cap, for Sp_max.
+
+    Returns
+    -------
+    dict of str to ClassicEstimate
+        ``{"pflanz": ..., "knacke": ...}``.
+    """
+    common = {"exponent": exponent, "filling_distance": filling_distance, "cap": cap}
+    return {
+        "pflanz": pflanz(conditions, **common),
+        "knacke": knacke(
+            conditions, opening_force_coefficient=opening_force_coefficient, **common
+        ),
+    }
+
+
+def chart_curves(
+    mass_ratios,
+    *,
+    exponent: float = PFLANZ_EXPONENT,
+    opening_force_coefficient: float = KNACKE_OPENING_FORCE_COEFFICIENT,
+    filling_distance: float = KNACKE_FILLING_DISTANCE,
+    nominal_drag_coefficient: float = 1.786 * 0.420,
+) -> dict[str, np.ndarray]:
+    """C_k of both methods along R_m, for a filling time t_f = n_fill D0 / v_s.
+
+    With t_f = n_fill D0 / v_s and (C_D S)_0 = C_D0 pi D0^2 / 4 the ballistic
+    parameter depends on R_m alone: A = 2 sqrt(C_D0 pi / 4) / (n_fill R_m).
+
+    Parameters
+    ----------
+    mass_ratios : array_like
+        R_m. [-]
+    exponent : float, optional
+        n. [-]
+    opening_force_coefficient : float, optional
+        C_x. [-]
+    filling_distance : float, optional
+        n_fill. [-]
+    nominal_drag_coefficient : float, optional
+        C_D0 = (C_D S)_0 / S0 (default 0.750, the model's). [-]
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``{"pflanz": C_k, "knacke": C_k}``. [-]
+    """
+    r_m = np.asarray(mass_ratios, dtype=float)
+    a = 2 * np.sqrt(nominal_drag_coefficient * np.pi / 4) / (filling_distance * r_m)
+    x1, _ = pflanz_reduction_factor(a, exponent)
+    return {"pflanz": x1, "knacke": opening_force_coefficient * x1}

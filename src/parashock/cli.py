@@ -95,6 +95,45 @@ def _add_model_options(parser, modes=True):
     )
 
 
+def _add_baseline_options(parser):
+    from parashock.baselines import KNACKE_OPENING_FORCE_COEFFICIENT, PFLANZ_EXPONENT
+    from parashock.physics.dynamics import KNACKE_FILLING_DISTANCE
+
+    group = parser.add_argument_group("classic methods (Pflanz, Knacke's C_x)")
+    group.add_argument(
+        "--pflanz-exponent",
+        type=float,
+        default=PFLANZ_EXPONENT,
+        metavar="N",
+        help=f"n of the drag-area growth (C_D S)_0 (t/t_f)^n (default {PFLANZ_EXPONENT:g})",
+    )
+    group.add_argument(
+        "--opening-force-coefficient",
+        type=float,
+        default=KNACKE_OPENING_FORCE_COEFFICIENT,
+        metavar="CX",
+        help="C_x, infinite-mass opening-force coefficient of Knacke's method "
+        f"(default {KNACKE_OPENING_FORCE_COEFFICIENT:g})",
+    )
+    group.add_argument(
+        "--filling-distance",
+        type=float,
+        default=KNACKE_FILLING_DISTANCE,
+        metavar="N",
+        help="n_fill of t_f = n_fill D0 / v_s for tests or designs without a measured "
+        f"filling time (default Knacke's {KNACKE_FILLING_DISTANCE:g})",
+    )
+
+
+def _baseline_settings(args) -> dict:
+    return {
+        "exponent": args.pflanz_exponent,
+        "opening_force_coefficient": args.opening_force_coefficient,
+        "filling_distance": args.filling_distance,
+        "cap": args.cap,
+    }
+
+
 def _model_options(args):
     from parashock.options import ModelOptions
 
@@ -379,8 +418,15 @@ def _configure_validate(p):
     p.add_argument(
         "--figures",
         metavar="DIR",
-        help="also draw measured and calculated force histories and deviations",
+        help="also draw measured and calculated force histories, the deviations and "
+        "the opening-force chart (C_k against R_m)",
     )
+    p.add_argument(
+        "--baselines",
+        action="store_true",
+        help="also estimate every test by the classic methods (Pflanz, Knacke's C_x)",
+    )
+    _add_baseline_options(p)
     _add_extraction_options(p)
     _add_units(p)
     _add_model_options(p, modes=False)
@@ -402,13 +448,19 @@ def _run_validate(args) -> int:
     tables = {} if args.loo else {mode: _functions_path(args, mode) for mode in modes}
     _check_outputs([args.out, args.figures], [*args.dataset, *tables.values()])
     options = _model_options(args)
+    baselines = _baseline_settings(args) if args.baselines else False
     dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
     skipped = list(dataset.skipped)
     if args.loo:
         extractions, bad = _extract_all(args, dataset.records, options)
         skipped += bad
         report = leave_one_out(
-            extractions, args.loo, modes=modes, options=options, progress=True
+            extractions,
+            args.loo,
+            modes=modes,
+            options=options,
+            progress=True,
+            baselines=baselines,
         )
         functions = None
     else:
@@ -421,7 +473,12 @@ def _run_validate(args) -> int:
             for mode, pair in functions.items()
         }
         report = validate(
-            functions, tests, modes=modes, options=options, label=", ".join(sorted(names))
+            functions,
+            tests,
+            modes=modes,
+            options=options,
+            label=", ".join(sorted(names)),
+            baselines=baselines,
         )
     frame = report.to_frame(args.units, primary=modes[0])
     frame["note"] = ""
@@ -449,9 +506,18 @@ def _validation_figures(args, dataset, report, functions, options):
     from parashock.io.atomic import write_files
     from parashock.io.csvtext import safe_name
     from parashock.plots.forward_plots import plot_force_comparison
-    from parashock.plots.validation_plots import plot_deviations, plot_unique_functions
+    from parashock.plots.validation_plots import (
+        plot_deviations,
+        plot_opening_force_chart,
+        plot_unique_functions,
+    )
 
-    files = {"deviations.png": lambda p: plot_deviations({report.label: report}, p)}
+    files = {
+        "deviations.png": lambda p: plot_deviations({report.label: report}, p),
+        "opening-force-chart.png": lambda p: plot_opening_force_chart(
+            list(dataset), report, p, **_baseline_settings(args)
+        ),
+    }
     if functions is not None:
         for mode, pair in functions.items():
             files[f"functions-{mode}.png"] = lambda p, pair=pair: plot_unique_functions(
@@ -519,6 +585,7 @@ def _configure_predict(p):
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="write the force-time history (CSV)")
     p.add_argument("--plot", help="write a figure of force, velocity and area (PNG)")
+    _add_baseline_options(p)
     _add_units(p)
     _add_model_options(p)
 
@@ -582,6 +649,7 @@ def _run_predict(args) -> int:
         "mode": options.mode,
         "filling_time_source": "imposed" if imposed else "continuity",
         "functions": str(table),
+        "baselines": _baseline_summary(conditions, args, q),
     }
     if args.out:
         atomic_write_text(
@@ -599,7 +667,38 @@ def _run_predict(args) -> int:
             print(f"{key:22s} {item['value']:.6g} {item['unit']}")
         print(f"{'opening_force_factor':22s} {result.opening_force_factor:.4f}")
         print(f"{'mode':22s} {options.mode} (t_f {summary['filling_time_source']})")
+        print("classic estimates:")
+        for name, item in summary["baselines"].items():
+            force, tf = item["max_force"], item["filling_time"]
+            factors = f"X1 = {item['reduction_factor']:.4f}"
+            if name == "knacke":
+                factors += f", C_x = {item['opening_force_coefficient']:g}"
+            print(
+                f"  {name:20s} {force['value']:.6g} {force['unit']} ({factors}, "
+                f"t_f = {tf['value']:.4g} {tf['unit']} from {item['filling_time_source']})"
+            )
     return 0
+
+
+def _baseline_summary(conditions, args, q) -> dict:
+    """The classic methods' estimates of the design, for the printed summary."""
+    from parashock.baselines import classic_estimates
+
+    out = {}
+    for name, est in classic_estimates(conditions, **_baseline_settings(args)).items():
+        item = {
+            "max_force": q(est.max_force[0], "force"),
+            "reduction_factor": float(est.reduction_factor[0]),
+            "ballistic_parameter": float(est.ballistic_parameter[0]),
+            "exponent": est.exponent,
+            "filling_time": q(est.filling_time[0], "time"),
+            "filling_time_source": est.filling_time_source[0],
+            "source": est.source,
+        }
+        if name == "knacke":
+            item["opening_force_coefficient"] = est.opening_force_coefficient
+        out[name] = item
+    return out
 
 
 register(

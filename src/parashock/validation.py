@@ -67,6 +67,9 @@ class ValidationReport:
         ``<mode>:peak_time_predicted``, ``<mode>:history_nrmse``,
         ``<mode>:failure``.
     modes : tuple of str
+    baselines : tuple of str
+        The classic methods reported beside the modes (``pflanz``, ``knacke``), with
+        columns ``<method>:max_force_predicted`` and ``<method>:deviation``.
     functions : InputFunctions, dict or None
         The pair, or one pair per mode (``None`` for a leave-one-out report, where
         each test has its own pair).
@@ -79,10 +82,11 @@ class ValidationReport:
     functions: InputFunctions | dict | None = None
     label: str = ""
     details: dict = field(default_factory=dict)
+    baselines: tuple[str, ...] = ()
 
     def summary(self) -> pd.DataFrame:
-        """RMS and worst F_max deviation per mode (percent), and tests counted."""
-        return summary(self.table, self.modes)
+        """RMS and worst F_max deviation per mode and classic method [%], tests counted."""
+        return summary(self.table, (*self.modes, *self.baselines))
 
     def to_frame(self, units: str = "imperial", primary: str | None = None) -> pd.DataFrame:
         """The report as written by ``parashock validate``, the format's columns first.
@@ -128,6 +132,11 @@ class ValidationReport:
                 f"{mode}:peak_time_predicted"
             ]
             out[f"{prefix}history_nrmse"] = t[f"{mode}:history_nrmse"]
+        for name in self.baselines:
+            out[f"max_force_{name} [{u['force']}]"] = q(
+                f"{name}:max_force_predicted", "force"
+            )
+            out[f"deviation_{name} [%]"] = t[f"{name}:deviation"]
         out["kind"] = t["kind"]
         out["mode"] = primary
         for mode in order:
@@ -149,18 +158,19 @@ class ValidationReport:
             f"{'test':26s} {'D0 [' + u['length'] + ']':>9s} {'W [' + u['force'] + ']':>9s} "
             f"{'v_s [' + u['velocity'] + ']':>11s}"
         )
-        for mode in self.modes:
+        columns = (*self.modes, *self.baselines)
+        for mode in columns:
             header += f" {_short(mode) + ' dev. [%]':>16s}"
         lines = [f"Calculated and measured maximum forces ({self.label})", header]
         for i in range(len(t)):
             row = f"{t['test_id'].iloc[i]:26s} {d0[i]:9.3g} {w[i]:9.4g} {vs[i]:11.4g}"
-            for mode in self.modes:
+            for mode in columns:
                 dev = t[f"{mode}:deviation"].iloc[i]
                 row += f" {dev:16.1f}" if np.isfinite(dev) else f" {'failed':>16s}"
             lines.append(row)
         lines.append("")
         s = self.summary()
-        for mode in self.modes:
+        for mode in columns:
             r = s.loc[mode]
             lines.append(
                 f"{_short(mode):>12s}: RMS deviation {r['rms_deviation']:.1f} %, worst "
@@ -171,16 +181,22 @@ class ValidationReport:
 
 
 def _short(mode: str) -> str:
-    return {"prescribed_area": "prescribed", "continuity": "continuity"}.get(mode, mode)
+    return {"prescribed_area": "prescribed", "pflanz": "Pflanz", "knacke": "Knacke"}.get(
+        mode, mode
+    )
 
 
 def summary(table: pd.DataFrame, modes: Sequence[str]) -> pd.DataFrame:
-    """RMS and worst F_max deviation [%] per mode over the tests with a measured F_max."""
+    """RMS and worst F_max deviation [%] per mode over the tests with a measured F_max.
+
+    ``modes`` may include the classic methods of the table (``pflanz``, ``knacke``).
+    """
     rows = {}
     measured = np.isfinite(table["max_force_measured"].to_numpy(dtype=float))
     for mode in modes:
         dev = table[f"{mode}:deviation"].to_numpy(dtype=float)
-        nrmse = table[f"{mode}:history_nrmse"].to_numpy(dtype=float)
+        column = f"{mode}:history_nrmse"  # the classic methods give no history
+        nrmse = table[column].to_numpy(dtype=float) if column in table else dev * np.nan
         ok = np.isfinite(dev) & measured
         failed = int(np.sum(measured & ~np.isfinite(dev)))
         rows[mode] = {
@@ -248,6 +264,25 @@ def _predict_columns(functions, tests, mode, options) -> dict:
     }
 
 
+def _add_baselines(columns: dict, tests, baselines) -> tuple[str, ...]:
+    """Add the classic methods' F_max and deviation per test; return their names.
+
+    ``baselines``: ``False`` (none), ``True`` (default settings) or the keyword
+    arguments of :func:`parashock.baselines.classic_estimates`.
+    """
+    from parashock.baselines import METHODS, classic_estimates
+
+    if not baselines:
+        return ()
+    settings = {} if baselines is True else dict(baselines)
+    estimates = classic_estimates([r.conditions for r in tests], **settings)
+    measured = _optional(r.max_force for r in tests)
+    for name, est in estimates.items():
+        columns[f"{name}:max_force_predicted"] = est.max_force
+        columns[f"{name}:deviation"] = 100 * (est.max_force - measured) / measured
+    return METHODS
+
+
 def validate(
     functions: InputFunctions | dict,
     tests: Sequence,
@@ -255,6 +290,7 @@ def validate(
     modes: Sequence[str] = MODES,
     options: ModelOptions | None = None,
     label: str = "",
+    baselines: bool | dict = False,
 ) -> ValidationReport:
     """Predict every test with one pair of functions, in each forward mode.
 
@@ -270,6 +306,10 @@ def validate(
         Other model options.
     label : str, optional
         Name of the pair in printed tables.
+    baselines : bool or dict, optional
+        Also estimate every test by the classic methods (Pflanz, Knacke's C_x),
+        with each test's measured filling time; a dict gives their settings (the
+        keyword arguments of :func:`parashock.baselines.classic_estimates`).
 
     Returns
     -------
@@ -287,7 +327,10 @@ def validate(
     for mode in modes:
         pair = functions[mode] if isinstance(functions, dict) else functions
         columns.update(_predict_columns(pair, tests, mode, options))
-    return ValidationReport(pd.DataFrame(columns), tuple(modes), functions, label)
+    names = _add_baselines(columns, tests, baselines)
+    return ValidationReport(
+        pd.DataFrame(columns), tuple(modes), functions, label, baselines=names
+    )
 
 
 def leave_one_out(
@@ -297,6 +340,7 @@ def leave_one_out(
     modes: Sequence[str] = MODES,
     options: ModelOptions | None = None,
     progress: bool = False,
+    baselines: bool | dict = False,
     **derive_options,
 ) -> ValidationReport:
     """Leave-one-test-out validation: each test predicted by a pair derived without it.
@@ -317,6 +361,9 @@ def leave_one_out(
         Model options.
     progress : bool, optional
         Show a progress bar over the tests.
+    baselines : bool or dict, optional
+        Also the classic methods' estimates (see :func:`validate`); they fit
+        nothing, so they need no leaving out.
     **derive_options
         Passed to :func:`~parashock.averaging.derive` (``fit`` settings...).
 
@@ -345,6 +392,11 @@ def leave_one_out(
     for mode in modes:
         source = pairs[mode] if mode in pairs else pairs[per_mode_modes[0]]
         columns.update(_predict_columns(source, tests, mode, options))
+    names = _add_baselines(columns, tests, baselines)
     return ValidationReport(
-        pd.DataFrame(columns), tuple(modes), None, f"{method}, leave-one-test-out"
+        pd.DataFrame(columns),
+        tuple(modes),
+        None,
+        f"{method}, leave-one-test-out",
+        baselines=names,
     )

@@ -106,3 +106,60 @@ def plot_deviations(reports: dict, path=None):
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     return finish(fig, path)
+
+
+def plot_opening_force_chart(tests, report, path=None, **settings):
+    """The opening-force chart: C_k against the mass ratio R_m, tests and methods.
+
+    C_k = F_max / (q_s (C_D S)_0) against R_m = rho (C_D S)_0^(3/2) / m (log axis),
+    in the manner of Potvin's and OSCALC's charts: the tests (measured F_max), the
+    model's predictions of the same tests in each mode of ``report``, and the Pflanz
+    and Knacke curves for t_f = n_fill D0 / v_s. Heavy loads (small R_m) approach
+    C_x; light loads fall far below it.
+
+    Parameters
+    ----------
+    tests : sequence of TestRecord
+        The tests of the report, in its order.
+    report : ValidationReport
+        Predictions of those tests.
+    path : str or pathlib.Path, optional
+        Write the figure there.
+    **settings
+        Settings of the classic methods (``exponent``, ``opening_force_coefficient``,
+        ``filling_distance``, ``cap``; see
+        :func:`parashock.baselines.classic_estimates`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from parashock.baselines import chart_curves, mass_ratio, opening_force_coefficient
+
+    cap = settings.get("cap", "ellipsoidal")
+    conditions = [r.conditions for r in tests]
+    r_m = mass_ratio(conditions, cap)
+    t = report.table
+    fig, ax = plt.subplots(figsize=(7.0, 4.8))
+    measured = t["max_force_measured"].to_numpy(float)
+    ax.semilogx(
+        r_m, opening_force_coefficient(measured, conditions, cap), "ko", ms=4, label="tests"
+    )
+    for mode, marker in zip(report.modes, "sD^", strict=False):
+        predicted = t[f"{mode}:max_force_predicted"].to_numpy(float)
+        ck = opening_force_coefficient(predicted, conditions, cap)
+        ax.semilogx(r_m, ck, marker, mfc="none", ms=5, label=f"model ({mode})")
+    grid = np.geomspace(min(r_m.min(), 1e-3) / 2, max(r_m.max(), 10.0) * 2, 200)
+    curve_settings = {k: v for k, v in settings.items() if k != "cap"}
+    curves = chart_curves(grid, **curve_settings)
+    n_fill = curve_settings.get("filling_distance", 8.0)
+    ax.semilogx(grid, curves["pflanz"], "k--", label=f"Pflanz, t_f = {n_fill:g} D0/v_s")
+    ax.semilogx(
+        grid, curves["knacke"], "k:", label=f"Knacke C_x X1, t_f = {n_fill:g} D0/v_s"
+    )
+    ax.set_xlabel("mass ratio R_m = rho (C_D S)_0^1.5 / m [-]")
+    ax.set_ylabel("opening-force coefficient C_k = F_max / (q_s (C_D S)_0) [-]")
+    ax.set_title("Opening-force coefficient against mass ratio")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="best", fontsize=8)
+    return finish(fig, path)
