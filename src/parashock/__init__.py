@@ -18,6 +18,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a bare source tr
     __version__ = "0+unknown"
 
 from parashock.averaging import DerivedFunctions, derive
+from parashock.baselines import knacke, pflanz
 from parashock.conditions import Conditions
 from parashock.extraction import ExtractionResult, extract
 from parashock.forward.batch import solve_batch
@@ -55,9 +56,11 @@ __all__ = [
     "ValidationReport",
     "derive",
     "extract",
+    "knacke",
     "leave_one_out",
     "make_record",
     "nylon_lines",
+    "pflanz",
     "read_dataset",
     "read_functions",
     "read_matrix",

@@ -1,6 +1,6 @@
 """The classic opening-force methods, for estimates side by side with the model's.
 
-Loads engineers check every opening-force estimate against hand methods. Two are
+Loads engineers check every opening-force estimate against hand methods [1]_. Two are
 implemented here, as plain functions of the same :class:`~parashock.Conditions` the
 forward model takes, vectorised over cases:
 
@@ -34,10 +34,8 @@ solvers against :func:`pflanz_reduction_factor` to 1e-4.
 References
 ----------
 .. [1] T. W. Knacke, Parachute Recovery Systems Design Manual, NWC TP 6575, Naval
-   Weapons Center, China Lake, 1991, Chapter 5 (opening forces: Pflanz's method
-   and the opening-force coefficient method).
-.. [2] E. Pflanz, "Zur Bestimmung der Verzögerungskräfte bei der Entfaltung von
-   Fallschirmen", Deutsche Luftfahrtforschung, 1942 (as presented in [1]).
+   Weapons Center, China Lake, 1991 (opening forces: Pflanz's method and the
+   opening-force coefficient method).
 """
 
 from __future__ import annotations
@@ -72,21 +70,23 @@ METHODS = ("pflanz", "knacke")
 """The classic methods, in the order reports list them."""
 
 PFLANZ_EXPONENT = 2.0
-"""n of the drag-area growth (C_D S)(t) = (C_D S)_0 (t/t_f)^n used by default for
-solid flat circular canopies: their drag area grows faster than linearly with time
-(the projected area of the shipped dataset's film grows as about T^2.1 up to the
-full-open plateau; see the README). Knacke's force-reduction charts give n = 1/2, 1
-and 2; the parameter is the caller's to set. [-]"""
+"""n of the drag-area growth (C_D S)(t) = (C_D S)_0 (t/t_f)^n, default 2: a drag area
+growing faster than linearly, as a solid canopy's does. It is a parameter because
+the value belongs to the user's reference for the canopy type: the literature's
+values differ between methods and canopy types, and the shipped dataset's film grows
+as about T^3.2 between T = 0.2 and 1 (the median over its 43 records of a power-law
+fit of a(T)). [-]"""
 
 KNACKE_OPENING_FORCE_COEFFICIENT = 1.7
 """C_x, the infinite-mass opening-force coefficient of unreefed solid flat circular
-canopies in Knacke's manual (Table 5-1: about 1.7). [-]"""
+canopies, about 1.7 in Knacke's manual (its table of solid textile parachutes, as
+transcribed in public sources). [-]"""
 
 _SOURCES = {
-    "pflanz": "Pflanz's method (Knacke, Parachute Recovery Systems Design Manual, Ch. 5)",
+    "pflanz": "Pflanz's method (Knacke, Parachute Recovery Systems Design Manual)",
     "knacke": (
         "opening-force coefficient method, C_x = infinite-mass opening-force "
-        "coefficient (Knacke, Parachute Recovery Systems Design Manual, Ch. 5)"
+        "coefficient (Knacke, Parachute Recovery Systems Design Manual)"
     ),
 }
 
@@ -159,7 +159,7 @@ def pflanz_reduction_factor(ballistic_parameter, exponent) -> tuple:
     References
     ----------
     .. [1] T. W. Knacke, Parachute Recovery Systems Design Manual, NWC TP 6575,
-       1991, Chapter 5 (Pflanz's method).
+       1991 (Pflanz's method).
     """
     a = np.asarray(ballistic_parameter, dtype=float)
     n = np.asarray(exponent, dtype=float)
@@ -324,7 +324,7 @@ def pflanz(
     References
     ----------
     .. [1] T. W. Knacke, Parachute Recovery Systems Design Manual, NWC TP 6575,
-       1991, Chapter 5 (Pflanz's method).
+       1991 (Pflanz's method).
     """
     return _estimate("pflanz", conditions, exponent, 1.0, filling_distance, cap)
 
@@ -367,7 +367,7 @@ def knacke(
     References
     ----------
     .. [1] T. W. Knacke, Parachute Recovery Systems Design Manual, NWC TP 6575,
-       1991, Chapter 5 (opening-force coefficient method, filling distance).
+       1991 (opening-force coefficient method, filling distance).
     """
     if not opening_force_coefficient > 0:
         raise OptionsError(
