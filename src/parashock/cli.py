@@ -501,8 +501,6 @@ def _run_validate(args) -> int:
 
 def _validation_figures(args, dataset, report, functions, options):
     """Force histories (measured and calculated) per record, and the deviations."""
-    from parashock.exceptions import SolverError
-    from parashock.forward.reference import solve
     from parashock.io.atomic import write_files
     from parashock.io.csvtext import safe_name
     from parashock.plots.forward_plots import plot_force_comparison
@@ -523,19 +521,18 @@ def _validation_figures(args, dataset, report, functions, options):
             files[f"functions-{mode}.png"] = lambda p, pair=pair: plot_unique_functions(
                 pair, path=p
             )
+        # the histories come from the validation's own batch solutions
+        batches = report.details["batches"]
+        row = {test_id: i for i, test_id in enumerate(report.table["test_id"])}
         for record in dataset.records:
 
-            def figure(p, record=record):
+            def figure(p, i=row[record.test_id], record=record):
                 runs = {}
-                for mode, pair in functions.items():
-                    try:
-                        runs[f"calculated ({mode})"] = solve(
-                            pair,
-                            record.conditions.replace(filling_time=None),
-                            options.replace(mode=mode),
-                        )
-                    except SolverError as exc:
-                        left_out.append(f"{p.name}: {mode} left out ({exc})")
+                for mode, batch in batches.items():
+                    if i in batch.failures:
+                        left_out.append(f"{p.name}: {mode} left out ({batch.failures[i]})")
+                    else:
+                        runs[f"calculated ({mode})"] = batch.history(i)
                 plot_force_comparison(record, runs, p, units=args.units)
 
             files[f"force-{safe_name(record.test_id)}.png"] = figure

@@ -75,6 +75,9 @@ class ValidationReport:
         each test has its own pair).
     label : str
         What was validated (method, table...).
+    details : dict
+        ``"batches"``: each mode's batch solution of the tests, in the table's
+        order (its histories serve the figures).
     """
 
     table: pd.DataFrame
@@ -242,8 +245,11 @@ def _measured_columns(tests) -> dict:
     }
 
 
-def _predict_columns(functions, tests, mode, options) -> dict:
-    """Batch predictions of ``tests`` (one pair, or one pair per test) in ``mode``."""
+def _predict_columns(functions, tests, mode, options):
+    """Batch predictions of ``tests`` (one pair, or one pair per test) in ``mode``.
+
+    Returns the batch (its histories serve the figures) and the report's columns.
+    """
     conditions = [r.conditions.replace(filling_time=None) for r in tests]
     batch = solve_batch(functions, conditions, options.replace(mode=mode), errors="report")
     measured = _optional(r.max_force for r in tests)
@@ -254,7 +260,7 @@ def _predict_columns(functions, tests, mode, options) -> dict:
             nrmse[i] = history_nrmse(
                 r, batch.histories["t"][i], batch.histories["force"][i]
             )
-    return {
+    return batch, {
         f"{mode}:max_force_predicted": batch.max_force,
         f"{mode}:deviation": 100 * (batch.max_force - measured) / measured,
         f"{mode}:filling_time_predicted": batch.filling_time,
@@ -324,12 +330,19 @@ def validate(
     options = options or ModelOptions()
     tests = list(tests)
     columns = _measured_columns(tests)
+    batches = {}
     for mode in modes:
         pair = functions[mode] if isinstance(functions, dict) else functions
-        columns.update(_predict_columns(pair, tests, mode, options))
+        batches[mode], predicted = _predict_columns(pair, tests, mode, options)
+        columns.update(predicted)
     names = _add_baselines(columns, tests, baselines)
     return ValidationReport(
-        pd.DataFrame(columns), tuple(modes), functions, label, baselines=names
+        pd.DataFrame(columns),
+        tuple(modes),
+        functions,
+        label,
+        details={"batches": batches},
+        baselines=names,
     )
 
 
@@ -389,14 +402,17 @@ def leave_one_out(
         for mode in per_mode_modes:
             derived = derive(others, method, mode=mode, options=options, **derive_options)
             pairs[mode].append(derived.functions)
+    batches = {}
     for mode in modes:
         source = pairs[mode] if mode in pairs else pairs[per_mode_modes[0]]
-        columns.update(_predict_columns(source, tests, mode, options))
+        batches[mode], predicted = _predict_columns(source, tests, mode, options)
+        columns.update(predicted)
     names = _add_baselines(columns, tests, baselines)
     return ValidationReport(
         pd.DataFrame(columns),
         tuple(modes),
         None,
         f"{method}, leave-one-test-out",
+        details={"batches": batches},
         baselines=names,
     )

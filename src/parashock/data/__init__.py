@@ -6,7 +6,8 @@ One table per forward mode, each derived from ``datasets/usaf-synthetic`` by the
     python -m parashock.data datasets/usaf-synthetic
 
 ``predict`` and ``validate`` use the table of their ``--mode`` when no
-``--functions`` is given.
+``--functions`` is given. :func:`find_dataset` locates the repository's datasets
+(``datasets/``), for notebooks and scripts run from any working directory.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from parashock.exceptions import OptionsError
 
-__all__ = ["SHIPPED_FUNCTIONS", "SHIPPED_METHOD", "shipped_functions_path"]
+__all__ = ["SHIPPED_FUNCTIONS", "SHIPPED_METHOD", "shipped_functions_path", "find_dataset"]
 
 _HERE = Path(__file__).parent
 
@@ -37,3 +38,45 @@ def shipped_functions_path(mode: str = "prescribed_area") -> Path | None:
             f"mode: expected one of {', '.join(SHIPPED_FUNCTIONS)}, found {mode!r}"
         )
     return path if path.is_file() else None
+
+
+def find_dataset(name: str = "usaf-synthetic") -> Path:
+    """The folder of a dataset of the repository, found from anywhere.
+
+    Looked for, in order: under ``$PARASHOCK_DATASETS``; in the ``datasets/`` folder
+    of the source tree this package is installed from (an editable install or a
+    checkout); in ``datasets/`` of the working directory or any folder above it.
+
+    Parameters
+    ----------
+    name : str, optional
+        The dataset's folder name.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    FileFormatError
+        No such folder in any of those places (the message lists them).
+    """
+    import os
+
+    from parashock.exceptions import FileFormatError
+
+    places = []
+    if os.environ.get("PARASHOCK_DATASETS"):
+        places.append(Path(os.environ["PARASHOCK_DATASETS"]))
+    places.append(_HERE.parents[2] / "datasets")  # src/parashock/data -> repository
+    cwd = Path.cwd().resolve()
+    places += [folder / "datasets" for folder in (cwd, *cwd.parents)]
+    for place in places:
+        if (place / name).is_dir():
+            return place / name
+    raise FileFormatError(
+        f"expected a dataset folder '{name}', found none in "
+        f"{', '.join(str(p) for p in places[:3])} or the folders above the working "
+        "directory (set PARASHOCK_DATASETS to the folder holding it)",
+        source=name,
+    )

@@ -36,9 +36,15 @@ def save(fig, path) -> None:
     plt.close(fig)
 
 
-def finish(fig, path=None):
-    """Lay a figure out, write it when ``path`` is given, and return it."""
-    fig.tight_layout()
+def finish(fig, path=None, *, tight: bool = True):
+    """Lay a figure out, write it when ``path`` is given, and return it.
+
+    ``tight=False`` keeps the figure's own subplot parameters: figures drawn by the
+    dozen (one per test) set them once instead of a tight layout, which draws the
+    figure an extra time.
+    """
+    if tight:
+        fig.tight_layout()
     if path is not None:
         save(fig, path)
     return fig

@@ -55,8 +55,9 @@ def plot_force_comparison(record, results: dict, path=None, units: str = "imperi
     ----------
     record : TestRecord
         The measured test.
-    results : dict of str to ForwardResult
-        Label -> calculated history.
+    results : dict of str to ForwardResult or pandas.DataFrame
+        Label -> calculated history (a solver result, or its history table, as
+        :meth:`parashock.forward.results.BatchResult.history` gives).
     path : str or pathlib.Path, optional
         Write the figure there.
     units : {"imperial", "si"}, optional
@@ -68,10 +69,20 @@ def plot_force_comparison(record, results: dict, path=None, units: str = "imperi
     """
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
     t, f = record.force_trace()
-    ax.plot(t, scaled(f, "force", units), ".", ms=2, color="0.6", label="measured")
+    # a thin line through the samples (a marker per sample of a 2 kHz record costs
+    # more to draw than the rest of the figure), at most ~4000 of them
+    step = max(1, t.size // 4000)
+    ax.plot(
+        t[::step],
+        scaled(f[::step], "force", units),
+        "-",
+        lw=0.8,
+        color="0.6",
+        label="measured",
+    )
     styles = ["k-", "k--", "k-.", "k:"]
     for (label, result), style in zip(results.items(), styles * 4, strict=False):
-        h = result.history
+        h = getattr(result, "history", result)
         ax.plot(h["t"], scaled(h["force"].to_numpy(), "force", units), style, label=label)
     c = record.conditions
     d0 = scaled(c.nominal_diameter, "length", units)
@@ -85,4 +96,5 @@ def plot_force_comparison(record, results: dict, path=None, units: str = "imperi
     ax.set_ylabel(f"force [{unit_of('force', units)}]")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    return finish(fig, path)
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.11, top=0.92)
+    return finish(fig, path, tight=False)
