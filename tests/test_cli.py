@@ -213,3 +213,22 @@ def test_predict_refuses_bad_classic_settings(table, capsys, option, word):
     assert main([*PREDICT, "--functions", str(table), option, "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and word in err[0]
+
+
+def test_a_solver_failure_on_valid_input_exits_1_with_its_reason(capsys):
+    # a valid design whose canopy stops a 0.01 lbf load before it fills
+    args = ["predict", "--nominal-diameter", "100 ft", "--suspended-weight", "0.01 lbf"]
+    args += ["--snatch-velocity", "300 ft/s", "--altitude", "0 ft"]
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "failed:" in err[0] and "stops the load" in err[0]
+    # bad input stays exit 2
+    assert main([*args[:4], "0.01 m", *args[5:]]) == 2
+
+
+def test_option_errors_are_input_errors_and_value_errors():
+    from parashock.exceptions import InputError, OptionsError
+
+    with pytest.raises(OptionsError) as info:
+        ModelOptions(mode="bogus")
+    assert isinstance(info.value, InputError) and isinstance(info.value, ValueError)
