@@ -232,3 +232,11 @@ def test_option_errors_are_input_errors_and_value_errors():
     with pytest.raises(OptionsError) as info:
         ModelOptions(mode="bogus")
     assert isinstance(info.value, InputError) and isinstance(info.value, ValueError)
+
+
+def test_predict_refuses_a_weight_and_a_mass_that_disagree(table, capsys):
+    args = [*PREDICT, "--functions", str(table), "--suspended-mass", "150 kg"]
+    assert main(args) == 2  # 439 lbf is 199.1 kg
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--suspended-mass" in err[0] and "agree" in err[0]
+    assert main([*PREDICT, "--functions", str(table), "--suspended-mass", "199.1 kg"]) == 0

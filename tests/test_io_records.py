@@ -161,6 +161,27 @@ def test_air_density_given_overrides_altitude():
     assert record.conditions.air_density == pytest.approx(0.002 * 515.378818, rel=1e-8)
 
 
+def test_two_fields_for_one_quantity_must_agree():
+    valid = (DATA / "record_valid.csv").read_text()
+    # 439 lbf is 199.13 kg: a mass that agrees (0.01 %) is accepted, and used
+    agree = valid.replace("# altitude:", "# suspended_mass: 199.1 kg\n# altitude:")
+    assert parse_record(agree, source="a").conditions.suspended_mass == 199.1
+    wrong = valid.replace("# altitude:", "# suspended_mass: 210 kg\n# altitude:")
+    with pytest.raises(
+        exc.ConditionsError, match="'suspended_mass' and 'suspended_weight'"
+    ):
+        parse_record(wrong, source="w.csv")
+    # the standard atmosphere at 6075 ft is 0.001978 slug/ft^3
+    near = valid.replace("# altitude:", "# air_density: 0.00198 slug/ft^3\n# altitude:")
+    assert parse_record(near, source="n").conditions.air_density == pytest.approx(
+        0.00198 * 515.378818, rel=1e-8
+    )
+    far = valid.replace("# altitude:", "# air_density: 0.0021 slug/ft^3\n# altitude:")
+    with pytest.raises(exc.ConditionsError, match="'air_density' and 'altitude'") as info:
+        parse_record(far, source="f.csv")
+    assert "f.csv" in str(info.value) and "0.5 %" in str(info.value)
+
+
 def test_unknown_keys_are_kept():
     text = (
         (DATA / "record_valid.csv")

@@ -50,6 +50,12 @@ QUANTITY_FIELDS: dict[str, str] = {
 TEXT_FIELDS = ("test_id", "parachute", "source", "notes", "trajectory")
 
 #: Required keys; a tuple lists alternatives of which one must be present.
+CONFLICT_TOLERANCE = 0.005
+"""Relative difference above which two fields stating one quantity (weight and
+mass; altitude and air density, through the standard atmosphere) are refused: a
+weight read to three digits agrees with its mass, a density from another
+atmosphere model or a measured one that differs by more does not. [-]"""
+
 REQUIRED_FIELDS = (
     ("test_id",),
     ("nominal_diameter",),
@@ -168,22 +174,51 @@ def conditions_from_fields(
     def q(key):
         return read_quantity(fields, key, source=source, lines=lines)
 
+    def agree(key, value, other_key, other_value, unit):
+        """Two fields that state one quantity: refused when they differ by > 0.5 %."""
+        if abs(value - other_value) > CONFLICT_TOLERANCE * abs(other_value):
+            line = None if lines is None else lines.get(key)
+            raise ConditionsError(
+                f"expected '{key}' and '{other_key}' to agree within "
+                f"{100 * CONFLICT_TOLERANCE:g} %, found {value:.6g} {unit} against "
+                f"{other_value:.6g} {unit} (give one of them)",
+                field=key,
+                source=source,
+                line=line,
+            )
+
     mass = q("suspended_mass")
+    weight = q("suspended_weight")
     if mass is None:
-        mass = q("suspended_weight") / STANDARD_GRAVITY
+        mass = weight / STANDARD_GRAVITY
+    elif weight is not None:
+        agree("suspended_mass", mass, "suspended_weight", weight / STANDARD_GRAVITY, "kg")
     parachute_mass = q("parachute_mass")
+    parachute_weight = q("parachute_weight")
     if parachute_mass is None:
-        parachute_mass = (q("parachute_weight") or 0.0) / STANDARD_GRAVITY
+        parachute_mass = (parachute_weight or 0.0) / STANDARD_GRAVITY
+    elif parachute_weight is not None:
+        agree(
+            "parachute_mass",
+            parachute_mass,
+            "parachute_weight",
+            parachute_weight / STANDARD_GRAVITY,
+            "kg",
+        )
     altitude = q("altitude")
     density = q("air_density")
-    if density is None:
+    if altitude is not None:
         try:
-            density = air_density(altitude)
+            standard = air_density(altitude)
         except ValueRangeError as exc:
             line = None if lines is None else lines.get("altitude")
             raise ValueRangeError(
                 exc.message, field="altitude", source=source, line=line
             ) from None
+        if density is None:
+            density = standard
+        else:
+            agree("air_density", density, "altitude", standard, "kg/m^3")
     angle = q("trajectory_angle")
     trajectory = (fields.get("trajectory") or "free").strip().lower()
     options = {
