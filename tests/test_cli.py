@@ -240,3 +240,56 @@ def test_predict_refuses_a_weight_and_a_mass_that_disagree(table, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--suspended-mass" in err[0] and "agree" in err[0]
     assert main([*PREDICT, "--functions", str(table), "--suspended-mass", "199.1 kg"]) == 0
+
+
+def _one_line_error(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0]
+    return err[0]
+
+
+def test_outputs_are_checked_before_anything_is_computed(table, records, tmp_path, capsys):
+    base = [*PREDICT, "--functions", str(table)]
+    # a folder where a file is expected
+    assert main([*base, "--out", str(tmp_path)]) == 2
+    assert "found a folder" in _one_line_error(capsys)
+    # a figure into a folder that does not exist: nothing is written, not even --out
+    ok, fig = tmp_path / "ok.csv", tmp_path / "nodir" / "h.png"
+    assert main([*base, "--out", str(ok), "--plot", str(fig)]) == 2
+    assert "nodir" in _one_line_error(capsys)
+    assert not ok.exists()
+    # validate: report and figures together
+    report = tmp_path / "r.csv"
+    figures = tmp_path / "nodir" / "figs"
+    args = ["validate", str(records), "--functions", str(table), "--out", str(report)]
+    assert main([*args, "--figures", str(figures)]) == 2
+    assert "nodir" in _one_line_error(capsys)
+    assert not report.exists()
+    assert main([*args[:-1], str(tmp_path)]) == 2
+    assert "found a folder" in _one_line_error(capsys)
+    # extract into a dataset folder: its tables would be read as records next time
+    assert main(["extract", str(records / "0.csv"), "--out", str(records)]) == 2
+    assert "dataset folder" in _one_line_error(capsys)
+
+
+def test_a_failing_output_leaves_no_other_output(table, tmp_path, monkeypatch):
+    import parashock.plots.forward_plots as forward_plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(forward_plots, "plot_history", broken)
+    ok = tmp_path / "ok.csv"
+    with pytest.raises(RuntimeError, match="disk full"):
+        main(
+            [
+                *PREDICT,
+                "--functions",
+                str(table),
+                "--out",
+                str(ok),
+                "--plot",
+                str(ok) + ".png",
+            ]
+        )
+    assert list(tmp_path.iterdir()) == []  # no history, no temporary file

@@ -151,14 +151,56 @@ def _model_options(args):
         raise UsageError(str(exc)) from None
 
 
-def _check_outputs(outputs, inputs):
+def _check_outputs(outputs, inputs, folders=(), names=()):
+    """Check every output target before anything is computed.
+
+    ``outputs`` are files (``--out`` tables, ``--plot`` figures) and ``folders`` are
+    output folders (``--figures``, ``extract --out``); ``None`` entries are unused
+    options; ``names`` are files to be written into an output folder. A file target
+    must not be a folder and its folder must exist; a folder target must not be a
+    file, its parent must exist, and it must not hold records (a dataset folder:
+    outputs there would be read as inputs next time); no target may be an input.
+    """
     from parashock.io.atomic import check_not_input
     from parashock.io.dataset import dataset_files
 
     paths = [Path(p) for p in inputs]
     files = [p for p in paths if p.exists()]
     files += dataset_files([p for p in paths if p.is_dir()])
-    check_not_input([Path(o) for o in outputs if o], files)
+    targets = [Path(o) for o in (*outputs, *folders, *names) if o]
+    check_not_input(targets, files)
+    for out in (Path(o) for o in outputs if o):
+        if out.is_dir():
+            raise UsageError(f"'{out}': expected an output file, found a folder")
+        parent = out.parent if str(out.parent) else Path(".")
+        if not parent.is_dir():
+            raise UsageError(f"'{out}': expected an existing folder '{parent}' for it")
+    for folder in (Path(o) for o in folders if o):
+        if folder.exists() and not folder.is_dir():
+            raise UsageError(f"'{folder}': expected an output folder, found a file")
+        parent = folder.parent if str(folder.parent) else Path(".")
+        if not parent.is_dir():
+            raise UsageError(f"'{folder}': expected an existing folder '{parent}' for it")
+        if folder.is_dir() and _holds_records(folder):
+            raise UsageError(
+                f"'{folder}': expected an output folder without records, found a "
+                "dataset folder (its outputs would be read as records next time)"
+            )
+
+
+def _holds_records(folder: Path) -> bool:
+    """Whether a folder holds test records or matrices (a dataset folder)."""
+    from parashock.io.csvtext import RECORD_MAGIC
+
+    for path in folder.glob("*.csv"):
+        try:
+            with path.open(encoding="utf-8", errors="replace") as fh:
+                first = fh.readline().strip()
+        except OSError:
+            continue
+        if first.startswith(RECORD_MAGIC) or "test_id" in first.lower().split(","):
+            return True
+    return any(folder.glob("*.h5"))
 
 
 def _print_skipped(skipped) -> None:
@@ -296,7 +338,7 @@ def _run_extract(args) -> int:
     from parashock.io.tables import format_extraction
 
     out = Path(args.out)
-    _check_outputs([out], args.dataset)
+    _check_outputs([], args.dataset, folders=[out])
     options = _model_options(args)
     dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
     results, skipped = _extract_all(args, dataset.records, options)
@@ -315,7 +357,8 @@ def _run_extract(args) -> int:
                 plot_extraction(result, p, units=args.units)
 
             files[f"{stem}.png"] = figure
-    _check_outputs([out / name for name in files], args.dataset)
+    # the tables' names, known now, must not be inputs either (out may not exist yet)
+    _check_outputs([], [*args.dataset], folders=[out], names=[out / n for n in files])
     write_files(out, files)
     print(f"extracted {len(results)} records into {out}")
     if peak_only:
@@ -357,6 +400,7 @@ def _run_derive(args) -> int:
     from parashock.averaging import derive
     from parashock.functions import write_functions
     from parashock.io import read_dataset
+    from parashock.io.atomic import commit_outputs
 
     _check_outputs([args.out, args.figure], args.dataset)
     options = _model_options(args)
@@ -365,11 +409,14 @@ def _run_derive(args) -> int:
     derived = derive(
         extractions, args.method, mode=options.mode, options=options, progress=True
     )
-    write_functions(derived.functions, args.out)
+    outputs = {args.out: lambda p: write_functions(derived.functions, p)}
     if args.figure:
         from parashock.plots.validation_plots import plot_unique_functions
 
-        plot_unique_functions(derived.functions, extractions, args.figure)
+        outputs[args.figure] = lambda p: plot_unique_functions(
+            derived.functions, extractions, p
+        )
+    commit_outputs(outputs)  # the table and its figure together, or neither
     line = f"derived {args.method} functions from {len(extractions)} tests into {args.out}"
     if args.method == "select":
         line += f" (selected: {derived.details['selected']})"
@@ -437,7 +484,7 @@ def _run_validate(args) -> int:
 
     from parashock.functions import read_functions
     from parashock.io import read_dataset
-    from parashock.io.atomic import atomic_write_text
+    from parashock.io.atomic import commit_outputs
     from parashock.options import MODES
     from parashock.validation import leave_one_out, validate
 
@@ -446,7 +493,7 @@ def _run_validate(args) -> int:
     modes = MODES if args.mode == "both" else (args.mode,)
     # one table for every mode, or each mode's own shipped table
     tables = {} if args.loo else {mode: _functions_path(args, mode) for mode in modes}
-    _check_outputs([args.out, args.figures], [*args.dataset, *tables.values()])
+    _check_outputs([args.out], [*args.dataset, *tables.values()], folders=[args.figures])
     options = _model_options(args)
     baselines = _baseline_settings(args) if args.baselines else False
     dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
@@ -491,17 +538,26 @@ def _run_validate(args) -> int:
             }
         )
         frame = pd.concat([frame, rows], ignore_index=True)
-    atomic_write_text(Path(args.out), frame.to_csv(index=False, float_format="%.6g"))
+    text = frame.to_csv(index=False, float_format="%.6g")
+    figures = {}
     if args.figures:
-        _validation_figures(args, dataset, report, functions, options)
+        figures[Path(args.figures)] = _validation_figures(args, dataset, report, functions)
+    # the report and its figures together, or neither
+    commit_outputs({args.out: lambda p: p.write_text(text, encoding="utf-8")}, figures)
+    for line in report.details.get("left_out", []):
+        print(f"figure {' '.join(line.split())}")
     print(report.table1(args.units))
     _print_skipped(skipped)
     return 0
 
 
-def _validation_figures(args, dataset, report, functions, options):
-    """Force histories (measured and calculated) per record, and the deviations."""
-    from parashock.io.atomic import write_files
+def _validation_figures(args, dataset, report, functions):
+    """The figures of ``validate --figures``: ``{file name: writer}``.
+
+    Force histories (measured and calculated) per record, the deviations, the
+    functions and the opening-force chart. A mode whose prediction of a record
+    failed is left out of its figure and listed in ``report.details["left_out"]``.
+    """
     from parashock.io.csvtext import safe_name
     from parashock.plots.forward_plots import plot_force_comparison
     from parashock.plots.validation_plots import (
@@ -536,10 +592,8 @@ def _validation_figures(args, dataset, report, functions, options):
                 plot_force_comparison(record, runs, p, units=args.units)
 
             files[f"force-{safe_name(record.test_id)}.png"] = figure
-    left_out: list[str] = []
-    write_files(Path(args.figures), files)
-    for line in left_out:
-        print(f"figure {' '.join(line.split())}")
+    left_out = report.details.setdefault("left_out", [])
+    return files
 
 
 register(
@@ -619,7 +673,7 @@ def _run_predict(args) -> int:
 
     from parashock.forward.reference import solve
     from parashock.functions import read_functions
-    from parashock.io.atomic import atomic_write_text
+    from parashock.io.atomic import commit_outputs
     from parashock.io.tables import format_history, unit_table
     from parashock.units import from_si
 
@@ -648,14 +702,15 @@ def _run_predict(args) -> int:
         "functions": str(table),
         "baselines": _baseline_summary(conditions, args, q),
     }
+    outputs = {}
     if args.out:
-        atomic_write_text(
-            Path(args.out), format_history(result, args.units, {"functions": str(table)})
-        )
+        history = format_history(result, args.units, {"functions": str(table)})
+        outputs[args.out] = lambda p: p.write_text(history, encoding="utf-8")
     if args.plot:
         from parashock.plots.forward_plots import plot_history
 
-        plot_history(result, args.plot, units=args.units)
+        outputs[args.plot] = lambda p: plot_history(result, p, units=args.units)
+    commit_outputs(outputs)  # the history and its figure together, or neither
     if args.json:
         print(json.dumps(summary))
     else:

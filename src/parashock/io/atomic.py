@@ -18,6 +18,7 @@ from pathlib import Path
 from parashock.exceptions import OutputError
 
 __all__ = [
+    "commit_outputs",
     "atomic_write_text",
     "atomic_write",
     "write_files",
@@ -29,6 +30,82 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def _checked_parent(path: Path) -> Path:
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputError(
+            f"expected an existing folder for the output, found none at '{parent}'",
+            source=str(path),
+        )
+    return parent
+
+
+def commit_outputs(
+    files: dict[Path, Callable[[Path], None]] | None = None,
+    folders: dict[Path, dict[str, Callable[[Path], None]]] | None = None,
+) -> list[Path]:
+    """Write every output of a run, all staged first, then moved in together.
+
+    Each file is written to a temporary path beside its destination (with the
+    destination's suffix, for writers that go by it), each folder's files to a
+    temporary folder beside it; only when every writer has succeeded are they
+    renamed into place (``os.replace``, atomic per file). A failing writer leaves
+    nothing of the run behind.
+
+    Parameters
+    ----------
+    files : dict, optional
+        Destination file -> function writing its complete content to a path.
+    folders : dict, optional
+        Destination folder (created if missing; its parent must exist) ->
+        ``{file name: writer}``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Every file written.
+    """
+    files = {Path(k): v for k, v in (files or {}).items()}
+    folders = {Path(k): v for k, v in (folders or {}).items()}
+    staged: list[tuple[Path, Path]] = []
+    stages: list[Path] = []
+    try:
+        for path, write in files.items():
+            if path.is_dir():
+                raise OutputError("expected a file, found a folder", source=str(path))
+            parent = _checked_parent(path)
+            fd, name = tempfile.mkstemp(
+                prefix=f".{path.name}.", suffix=f".part{path.suffix}", dir=parent
+            )
+            os.close(fd)
+            staged.append((Path(name), path))
+            write(Path(name))
+        for folder, writers in folders.items():
+            if folder.exists() and not folder.is_dir():
+                raise OutputError("expected a folder, found a file", source=str(folder))
+            parent = _checked_parent(folder)
+            stage = Path(
+                tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".part", dir=parent)
+            )
+            stages.append(stage)
+            for name, write in writers.items():
+                write(stage / name)
+                staged.append((stage / name, folder / name))
+        mode = 0o666 & ~_umask()  # mkstemp makes 0600; outputs get the usual mode
+        for folder in folders:
+            folder.mkdir(exist_ok=True)
+        for tmp, path in staged:
+            os.chmod(tmp, mode)
+            os.replace(tmp, path)
+        return [path for _, path in staged]
+    finally:
+        for tmp, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        for stage in stages:
+            shutil.rmtree(stage, ignore_errors=True)
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
@@ -46,25 +123,7 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     pathlib.Path
         ``path``.
     """
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(
-            f"expected an existing folder for the output, found none at '{parent}'",
-            source=str(path),
-        )
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    return path
+    return commit_outputs({Path(path): write})[0]
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
@@ -113,25 +172,4 @@ def write_files(folder: Path, files: dict[str, Callable[[Path], None]]) -> list[
     list of pathlib.Path
         The files written.
     """
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise OutputError("expected a folder, found a file", source=str(folder))
-    parent = folder.parent if str(folder.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(
-            f"expected an existing parent folder, found none at '{parent}'",
-            source=str(folder),
-        )
-    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".part", dir=parent))
-    try:
-        for name, write in files.items():
-            write(stage / name)
-        folder.mkdir(exist_ok=True)
-        written = []
-        for name in files:
-            os.chmod(stage / name, 0o666 & ~_umask())
-            os.replace(stage / name, folder / name)
-            written.append(folder / name)
-        return written
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+    return commit_outputs(folders={Path(folder): files})
