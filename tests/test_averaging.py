@@ -18,6 +18,9 @@ from parashock.options import ModelOptions
 from parashock.synth.generator import PLANS, TRUTH, Draw, generate_record, truth_inflow
 from parashock.validation import validate
 
+# the module-scoped fixtures are built once: every test of the module on one worker
+pytestmark = pytest.mark.xdist_group("test_averaging")
+
 CLEAN_IDS = [
     "003ft-0.5lb-070fps-A",
     "003ft-1lb-100fps-A",

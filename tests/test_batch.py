@@ -49,7 +49,8 @@ CASES = [
 def test_batch_agrees_with_reference(truth_pair, options):
     batch = solve_batch(truth_pair, CASES, options)
     for i, c in enumerate(CASES):
-        ref = solve(truth_pair, c, options)
+        # the reference at rtol 1e-9 is exact to ~1e-9, far below what is checked
+        ref = solve(truth_pair, c, options, rtol=1e-9)
         # the requirement is 1e-6; fixed-step RK4 with knot-aligned steps lands ~1e-9
         assert batch.max_force[i] == pytest.approx(ref.max_force, rel=1e-6)
         assert batch.peak_time[i] == pytest.approx(ref.peak_time, rel=1e-6)

@@ -15,6 +15,9 @@ from parashock.functions import write_functions
 from parashock.io.record_csv import record_from_result
 from parashock.options import ModelOptions
 
+# the module-scoped fixtures are built once: every test of the module on one worker
+pytestmark = pytest.mark.xdist_group("test_cli")
+
 PREDICT = PREDICT_44
 
 

@@ -10,6 +10,9 @@ from parashock.forward.reference import solve
 from parashock.io.record_csv import make_record, record_from_result
 from parashock.options import ModelOptions
 
+# the module-scoped fixtures are built once: every test of the module on one worker
+pytestmark = pytest.mark.xdist_group("test_extraction")
+
 T_B = 0.15
 
 

@@ -184,7 +184,11 @@ def test_summary_quantities(truth_pair, usaf44):
 
 
 def test_each_option_reaches_the_solver(truth_pair, usaf44):
-    """Each option changes the quantity it defines, by its own formula."""
+    """Each option changes the quantity it defines, by its own formula.
+
+    The formulas relate quantities of one state (masses and area, force and
+    velocity), so they hold to round-off whatever the integration tolerance.
+    """
     c = usaf44
     T0 = 0.15
     geometry = CanopyGeometry(c.nominal_diameter)
@@ -193,7 +197,7 @@ def test_each_option_reaches_the_solver(truth_pair, usaf44):
         ("full", lambda a, T: 0.375 * c.air_density * vmax * a),  # Eq. 19, m_i full
         ("linear", lambda a, T: 0.375 * T * c.air_density * vmax * a**1.5),  # Eq. 17
     ):
-        h = solve(truth_pair, c, ModelOptions(apparent_mass=model)).history
+        h = solve(truth_pair, c, ModelOptions(apparent_mass=model), rtol=1e-6).history
         inflating = (h["T"] > T0 + 1e-9) & (h["T"] < 1 - 1e-9)
         a = (
             h["projected_area"][inflating]
@@ -203,20 +207,20 @@ def test_each_option_reaches_the_solver(truth_pair, usaf44):
             h["apparent_mass"][inflating], expected(a, h["T"][inflating]), rtol=1e-9
         )
     # transit rule: T_0 = D0 / (2 v_s t_f)
-    res = solve(truth_pair, c, ModelOptions(initial_phase="transit"))
+    res = solve(truth_pair, c, ModelOptions(initial_phase="transit"), rtol=1e-6)
     assert res.initial_phase_end == pytest.approx(
         c.nominal_diameter / (2 * c.snatch_velocity * res.filling_time), rel=1e-12
     )
     # a stretched-out drag area of 2 m^2: in the initial phase F = m_l q 2 / (m_l + m_p)
-    h = solve(truth_pair, c, ModelOptions(initial_drag_area=2.0)).history
+    h = solve(truth_pair, c, ModelOptions(initial_drag_area=2.0), rtol=1e-6).history
     early = (h["T"] > 0.01) & (h["T"] < T0 - 0.01)
     q = 0.5 * c.air_density * h["velocity"][early] ** 2
     np.testing.assert_allclose(h["force"][early], q * 2.0, rtol=1e-9)
     # no gravity: the path stays straight
-    h = solve(truth_pair, c, ModelOptions(gravity=False)).history
+    h = solve(truth_pair, c, ModelOptions(gravity=False), rtol=1e-6).history
     np.testing.assert_allclose(h["trajectory_angle"], c.trajectory_angle, rtol=1e-12)
     # hemispherical cap: Sp_max = 4/pi^2 S0
-    h = solve(truth_pair, c, ModelOptions(cap="hemispherical")).history
+    h = solve(truth_pair, c, ModelOptions(cap="hemispherical"), rtol=1e-6).history
     s0 = np.pi * c.nominal_diameter**2 / 4
     assert h["projected_area"].iloc[-1] == pytest.approx(4 / np.pi**2 * s0, rel=1e-12)
 

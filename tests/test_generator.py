@@ -10,6 +10,9 @@ import pytest
 import parashock as ps
 from parashock.synth.generator import MATRIX_PLANS, PLANS, calibration, generate_dataset
 
+# the module-scoped fixtures are built once: every test of the module on one worker
+pytestmark = pytest.mark.xdist_group("test_generator")
+
 DATASET = Path(__file__).resolve().parents[1] / "datasets" / "usaf-synthetic"
 
 

@@ -16,6 +16,7 @@ def test_there_are_notebooks():
     assert len(NOTEBOOKS) >= 3
 
 
+@pytest.mark.slow  # end to end: CI runs it once, in its slow pass
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_runs_elsewhere_and_shows_every_figure(path, tmp_path, monkeypatch):
     # the kernel gets the environment a user's has: no backend forced (the test

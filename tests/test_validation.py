@@ -9,6 +9,9 @@ from parashock.io.record_csv import record_from_result
 from parashock.options import ModelOptions
 from parashock.validation import history_nrmse, leave_one_out, validate
 
+# the module-scoped fixtures are built once: every test of the module on one worker
+pytestmark = pytest.mark.xdist_group("test_validation")
+
 
 @pytest.fixture(scope="module")
 def model_records(truth_pair):
