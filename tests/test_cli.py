@@ -148,28 +148,30 @@ def test_extract_writes_a_table_and_a_figure_per_record(records, tmp_path):
     assert "# force_fit_degree:" in text and "# area_fit_rms:" in text
 
 
-def test_extract_refuses_force_only_and_skips_with_flag(
+def test_extract_skips_a_force_only_record_with_a_notice(
     records, tmp_path, data_dir, capsys
 ):
     import shutil
 
     folder = tmp_path / "in"
     shutil.copytree(records, folder)
-    # a force-only record next to the good ones
+    # a force-only record next to the good ones: valid for validate, nothing to
+    # extract, so it is skipped with a notice instead of stopping the folder
     force_only = (data_dir / "record_valid.csv").read_text()
     force_only = force_only.replace(",projected_area [ft^2]", "").replace(",10.2", "")
     force_only = force_only.replace(",11.0", "").replace("36.0,\n", "36.0\n")
     (folder / "f.csv").write_text(force_only)
     out = tmp_path / "ex"
-    assert main(["extract", str(folder), "--out", str(out), "--no-plots"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "force only" in err[0]
-    assert not out.exists()  # nothing written half
-    assert (
-        main(["extract", str(folder), "--out", str(out), "--no-plots", "--skip-bad"]) == 0
-    )
-    assert "skipped" in capsys.readouterr().out
+    assert main(["extract", str(folder), "--out", str(out), "--no-plots"]) == 0
+    text = capsys.readouterr().out
+    assert "skipped" in text and "f.csv" in text and "force only" in text
     assert sorted(p.name for p in out.iterdir()) == ["SYN-0.csv", "SYN-1.csv"]
+    # a folder of force-only records alone has nothing to extract: exit 2
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (alone / "f.csv").write_text(force_only)
+    assert main(["extract", str(alone), "--out", str(tmp_path / "ex2")]) == 2
+    assert "no record could be extracted" in capsys.readouterr().err
 
 
 def test_help_lists_only_real_commands():

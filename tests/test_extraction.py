@@ -134,3 +134,29 @@ def test_matrix_row_is_refused(data_dir):
     row = ps.read_matrix(data_dir / "matrix_valid.csv").records[0]
     with pytest.raises(ExtractionError, match="force samples"):
         extract(row)
+
+
+def test_pre_trigger_rows_are_left_out_of_the_fit_with_a_warning(continuity_record):
+    import warnings
+
+    import pandas as pd
+
+    from parashock.exceptions import DataWarning
+
+    _, record = continuity_record
+    data = record.table.copy()
+    # 50 rows of load-cell data before the snatch (time < 0), some with film
+    pre = data.iloc[:50].copy()
+    pre["time"] = pre["time"] - data["time"].iloc[50] - 1e-3
+    shifted = pd.concat([pre, data], ignore_index=True)
+    columns = {k: (record.units[k], shifted[k].to_numpy()) for k in shifted.columns}
+    with_pre = make_record(record.header, columns, source="pre.csv")
+    with pytest.warns(DataWarning, match="50 rows at negative time"):
+        result = extract(with_pre)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        clean = extract(record)
+    # the rows before time zero change nothing of the extraction
+    np.testing.assert_allclose(
+        result.table["inflow_ratio"], clean.table["inflow_ratio"], rtol=1e-9
+    )

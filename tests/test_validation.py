@@ -107,3 +107,21 @@ def test_leave_one_out_predicts_each_test_without_it(truth_pair, model_records):
             alone.table["continuity:max_force_predicted"].iloc[0], rel=1e-9
         )
     assert loo.label == "mean, leave-one-test-out"
+
+
+def test_a_row_without_a_measured_peak_shows_its_prediction(truth_pair):
+    from parashock.io import parse_matrix
+
+    text = (
+        "test_id,nominal_diameter [ft],suspended_weight [lbf],snatch_velocity [ft/s],"
+        "altitude [ft],filling_time [s],max_force [lbf]\n"
+        "NEW-1,28,439,225,6075,,\n"
+    )
+    tests = parse_matrix(text, source="m.csv").records
+    report = validate(truth_pair, tests)
+    row = next(line for line in report.table1().splitlines() if line.startswith("NEW-1"))
+    predicted = report.table["continuity:max_force_predicted"].iloc[0] / 4.4482216152605
+    assert "failed" not in row
+    assert f"- ({predicted:.4g} lbf)" in row
+    # and a report without a label has no empty parentheses in its title
+    assert report.table1().splitlines()[0] == "Calculated and measured maximum forces"

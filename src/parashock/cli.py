@@ -302,6 +302,15 @@ def _extract_all(args, records, options):
 
     results, skipped = [], []
     for record in _progress(records, len(records), "extract"):
+        if record.has_force and not record.has_area:
+            # valid input (validate takes it), with nothing to extract: a notice
+            skipped.append(
+                (
+                    record.source or record.test_id,
+                    "force only: no projected area to extract from (validate uses it)",
+                )
+            )
+            continue
         try:
             results.append(
                 extract(

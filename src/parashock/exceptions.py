@@ -32,6 +32,7 @@ __all__ = [
     "OutputError",
     "ParashockWarning",
     "FitWarning",
+    "DataWarning",
 ]
 
 
@@ -149,6 +150,10 @@ class OutputError(InputError):
 
 class ParashockWarning(UserWarning):
     """Base class of parashock's warnings."""
+
+
+class DataWarning(ParashockWarning):
+    """Input data that is used with a change the warning states (rows left out...)."""
 
 
 class FitWarning(ParashockWarning):

@@ -164,12 +164,22 @@ class ValidationReport:
         columns = (*self.modes, *self.baselines)
         for mode in columns:
             header += f" {_short(mode) + ' dev. [%]':>16s}"
-        lines = [f"Calculated and measured maximum forces ({self.label})", header]
+        title = "Calculated and measured maximum forces"
+        lines = [f"{title} ({self.label})" if self.label else title, header]
         for i in range(len(t)):
             row = f"{t['test_id'].iloc[i]:26s} {d0[i]:9.3g} {w[i]:9.4g} {vs[i]:11.4g}"
+            measured = t["max_force_measured"].iloc[i]
             for mode in columns:
                 dev = t[f"{mode}:deviation"].iloc[i]
-                row += f" {dev:16.1f}" if np.isfinite(dev) else f" {'failed':>16s}"
+                predicted = t[f"{mode}:max_force_predicted"].iloc[i]
+                if np.isfinite(dev):
+                    row += f" {dev:16.1f}"
+                elif np.isfinite(predicted) and not np.isfinite(measured):
+                    # no measured peak: the prediction, and no deviation
+                    value = from_si(predicted, u["force"], "force")
+                    row += f" {'- (' + format(value, '.4g') + ' ' + u['force'] + ')':>16s}"
+                else:
+                    row += f" {'failed':>16s}"
             lines.append(row)
         lines.append("")
         s = self.summary()

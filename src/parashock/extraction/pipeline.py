@@ -17,12 +17,18 @@ functions for the forward model.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
-from parashock.exceptions import ExtractionError, GeometryDomainError, OptionsError
+from parashock.exceptions import (
+    DataWarning,
+    ExtractionError,
+    GeometryDomainError,
+    OptionsError,
+)
 from parashock.extraction.areafit import AreaFit, fit_area
 from parashock.extraction.forcefit import ForceFit, fit_force
 from parashock.extraction.inflow import blend_initial, inflow_ratio
@@ -141,10 +147,12 @@ def _area_samples(record: TestRecord, tf: float, max_start: float):
             "projected_area (or projected_diameter) samples, found force only"
         )
     T = t / tf
-    if T.max() < 1.0:
+    t, sp, T = t[T >= 0], sp[T >= 0], T[T >= 0]  # pre-trigger frames: not the fill
+    if T.size == 0 or T.max() < 1.0:
         raise ExtractionError(
             f"{_label(record)}: expected area samples up to "
-            f"T = 1 (t = t_f = {tf:.4g} s), found the last at T = {T.max():.3g}"
+            f"T = 1 (t = t_f = {tf:.4g} s), found the last at T = "
+            f"{T.max() if T.size else float('nan'):.3g}"
         )
     if T.min() > max_start:
         raise ExtractionError(
@@ -178,7 +186,16 @@ def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> For
     """Step 1: the least-squares polynomial F(T) over the fill, 0 <= T <= 1."""
     t_force, f_force = record.force_trace()
     T_force = t_force / tf
-    inside = T_force <= 1.0 + 1e-12
+    before = int(np.sum(T_force < 0))
+    if before:
+        # pre-trigger data: time 0 is the snatch-force peak, the fit starts there
+        warnings.warn(
+            f"{_label(record)}: {before} rows at negative time (before the snatch) left "
+            "out of the force fit",
+            DataWarning,
+            stacklevel=3,
+        )
+    inside = (T_force >= 0) & (T_force <= 1.0 + 1e-12)
     try:
         return fit_force(
             T_force[inside],
