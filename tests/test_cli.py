@@ -298,3 +298,26 @@ def test_a_failing_output_leaves_no_other_output(table, tmp_path, monkeypatch):
             ]
         )
     assert list(tmp_path.iterdir()) == []  # no history, no temporary file
+
+
+def test_predict_with_elastic_lines_smooths_the_step_at_t_f(table, capsys, tmp_path):
+    base = [*PREDICT, "--functions", str(table), "--mode", "continuity", "--json"]
+    assert main([*base, "--lines"]) == 2  # the canopy body needs a mass
+    assert "--parachute-weight" in capsys.readouterr().err
+    out = tmp_path / "h.csv"
+    args = [*base, "--parachute-weight", "25 lbf", "--out", str(out)]
+    assert main([*args, "--lines"]) == 0
+    two = json.loads(capsys.readouterr().out)
+    assert two["model"] == "two-body (elastic lines)"
+    import pandas as pd
+
+    h = pd.read_csv(out, comment="#")
+    force = h.filter(like="force").iloc[:, 0].to_numpy()
+    # the single-body history drops by the mass-flux term at t_f in one sample;
+    # the lines spread it: no sample-to-sample drop above 10 % of F_max
+    assert np.max(-np.diff(force)) < 0.1 * two["max_force"]["value"]
+    assert main(args) == 0
+    single = json.loads(capsys.readouterr().out)
+    h1 = pd.read_csv(out, comment="#")
+    f1 = h1.filter(like="force").iloc[:, 0].to_numpy()
+    assert np.max(-np.diff(f1)) > 0.3 * single["max_force"]["value"]

@@ -645,6 +645,13 @@ def _configure_predict(p):
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="write the force-time history (CSV)")
     p.add_argument("--plot", help="write a figure of force, velocity and area (PNG)")
+    p.add_argument(
+        "--lines",
+        action="store_true",
+        help="two-body model: load and canopy joined by typical nylon suspension "
+        "lines, which smooth the force steps at T_0 and t_f (needs "
+        "--parachute-weight; t_f from continuity)",
+    )
     _add_baseline_options(p)
     _add_units(p)
     _add_model_options(p)
@@ -694,7 +701,10 @@ def _run_predict(args) -> int:
     imposed = "measured" if conditions.filling_time is not None else None
     if imposed and options.mode == "continuity":
         raise UsageError("option --filling-time: continuity mode computes t_f itself")
-    result = solve(functions, conditions, options, filling_time=imposed)
+    if args.lines:
+        result = _solve_with_lines(functions, conditions, options, imposed)
+    else:
+        result = solve(functions, conditions, options, filling_time=imposed)
     u = unit_table(args.units)
 
     def q(value, kind):
@@ -708,6 +718,7 @@ def _run_predict(args) -> int:
         "velocity_at_fill": q(result.velocity_at_fill, "velocity"),
         "mode": options.mode,
         "filling_time_source": "imposed" if imposed else "continuity",
+        "model": "two-body (elastic lines)" if args.lines else "single-body",
         "functions": str(table),
         "baselines": _baseline_summary(conditions, args, q),
     }
@@ -739,6 +750,28 @@ def _run_predict(args) -> int:
                 f"t_f = {tf['value']:.4g} {tf['unit']} from {item['filling_time_source']})"
             )
     return 0
+
+
+def _solve_with_lines(functions, conditions, options, imposed):
+    """The two-body solution with nylon lines rated for the single-body F_max."""
+    from parashock.forward.reference import solve
+    from parashock.forward.twobody import nylon_lines
+
+    if imposed:
+        raise UsageError("option --lines: the two-body model takes t_f from continuity")
+    if not conditions.parachute_mass > 0:
+        raise UsageError(
+            "option --lines: expected --parachute-weight (the canopy body of the "
+            "two-body model), found none"
+        )
+    single = solve(functions, conditions, options)
+    lines = nylon_lines(
+        conditions.nominal_diameter,
+        conditions.suspended_mass,
+        line_length=conditions.line_length,
+        design_force=single.max_force,
+    )
+    return solve(functions, conditions, options, lines=lines, method="Radau", rtol=1e-8)
 
 
 def _baseline_summary(conditions, args, q) -> dict:

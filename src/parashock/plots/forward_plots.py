@@ -10,6 +10,14 @@ __all__ = ["plot_history", "plot_force_comparison"]
 def plot_history(result, path=None, units: str = "imperial", title: str | None = None):
     """Force, velocity and projected area against time (one forward solution).
 
+    The force of the single-body model steps down at t_f (dotted line): the
+    mass-flux term (v/t_f)(dm_i/dT + dm_a/dT) stops at once when a(T) (or Dp)
+    reaches its end, and it steps up at T_0 where the added masses start. Real
+    risers do not jump: the suspension lines stretch, and the load and the canopy
+    move apart. The two-body model with elastic lines (``solve(..., lines=...)``,
+    ``parashock predict --lines``) smooths both steps physically; the defaults
+    stay the paper's single-body model.
+
     Parameters
     ----------
     result : ForwardResult
@@ -42,7 +50,7 @@ def plot_history(result, path=None, units: str = "imperial", title: str | None =
     unit = unit_of("force", units)
     axes[0].set_title(
         title
-        or f"F_max = {f_max:.4g} {unit} at t = {result.peak_time:.3g} s, "
+        or f"F_max = {_force_text(f_max)} {unit} at t = {result.peak_time:.3g} s, "
         f"t_f = {result.filling_time:.3g} s"
     )
     return finish(fig, path)
@@ -98,3 +106,8 @@ def plot_force_comparison(record, results: dict, path=None, units: str = "imperi
     ax.legend(loc="best", fontsize=8)
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.11, top=0.92)
     return finish(fig, path, tight=False)
+
+
+def _force_text(value: float) -> str:
+    """A force for a title: ``12550``, not ``1.255e+04``; four digits below 1000."""
+    return f"{value:.0f}" if abs(value) >= 1000 else f"{value:.4g}"
