@@ -90,6 +90,7 @@ def plot_deviations(reports: dict, path=None):
     fig, axes = plt.subplots(1, len(modes), figsize=(6.0 * len(modes), 4.5), squeeze=False)
     markers = "osD^v<>x+"
     for ax, mode in zip(axes[0], modes, strict=True):
+        low, high = -25.0, 25.0  # the +-20 % band always in view
         for (label, report), marker in zip(reports.items(), markers * 4, strict=False):
             if mode not in report.modes:
                 continue
@@ -97,15 +98,32 @@ def plot_deviations(reports: dict, path=None):
             d0 = t["nominal_diameter"].to_numpy(float) / FOOT
             dev = t[f"{mode}:deviation"].to_numpy(float)
             rms = np.sqrt(np.nanmean(dev**2))
-            ax.semilogx(d0, dev, marker, mfc="none", label=f"{label} (RMS {rms:.1f} %)")
+            name = _mode_label(label, report, mode)
+            ax.semilogx(d0, dev, marker, mfc="none", label=f"{name} (RMS {rms:.1f} %)")
+            if np.isfinite(dev).any():
+                low = min(low, float(np.nanmin(dev)) - 5)
+                high = max(high, float(np.nanmax(dev)) + 5)
         ax.axhspan(-20, 20, color="0.9", zorder=0)
         ax.axhline(0, color="k", lw=0.8)
+        ax.set_ylim(low, high)
         ax.set_xlabel("D0 [ft]")
         ax.set_ylabel("F_max deviation (calc - meas)/meas [%]")
         ax.set_title(mode)
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        # below the panel, so that long names never cover the points or spill over
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), fontsize=8)
     return finish(fig, path)
+
+
+def _mode_label(label: str, report, mode: str) -> str:
+    """The name of what predicted ``mode``: that mode's own table, when it has one."""
+    functions = getattr(report, "functions", None)
+    if isinstance(functions, dict) and mode in functions:
+        pair = functions[mode]
+        method = pair.metadata.get("method", "functions")
+        source = pair.source.split("/")[-1] if pair.source else ""
+        return f"{method} ({source})" if source else method
+    return label
 
 
 def plot_opening_force_chart(tests, report, path=None, **settings):
