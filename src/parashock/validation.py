@@ -338,17 +338,21 @@ def validate(
        15(2), 1978, Table 1.
     """
     options = options or ModelOptions()
-    tests = list(tests)
+    pairs = {m: functions[m] if isinstance(functions, dict) else functions for m in modes}
+    return _report(list(tests), pairs, options, functions, label, baselines)
+
+
+def _report(tests, pairs, options, functions, label, baselines) -> ValidationReport:
+    """Predict ``tests`` with each mode's pair (one, or one per test) and report."""
     columns = _measured_columns(tests)
     batches = {}
-    for mode in modes:
-        pair = functions[mode] if isinstance(functions, dict) else functions
+    for mode, pair in pairs.items():
         batches[mode], predicted = _predict_columns(pair, tests, mode, options)
         columns.update(predicted)
     names = _add_baselines(columns, tests, baselines)
     return ValidationReport(
         pd.DataFrame(columns),
-        tuple(modes),
+        tuple(pairs),
         functions,
         label,
         details={"batches": batches},
@@ -399,7 +403,6 @@ def leave_one_out(
     options = options or ModelOptions()
     extractions = list(extractions)
     tests = [e.record for e in extractions]
-    columns = _measured_columns(tests)
     per_mode_modes = modes if method in ("select", "fit") else (modes[0],)
     folds = range(len(extractions))
     if progress:
@@ -412,17 +415,6 @@ def leave_one_out(
         for mode in per_mode_modes:
             derived = derive(others, method, mode=mode, options=options, **derive_options)
             pairs[mode].append(derived.functions)
-    batches = {}
-    for mode in modes:
-        source = pairs[mode] if mode in pairs else pairs[per_mode_modes[0]]
-        batches[mode], predicted = _predict_columns(source, tests, mode, options)
-        columns.update(predicted)
-    names = _add_baselines(columns, tests, baselines)
-    return ValidationReport(
-        pd.DataFrame(columns),
-        tuple(modes),
-        None,
-        f"{method}, leave-one-test-out",
-        details={"batches": batches},
-        baselines=names,
-    )
+    by_mode = {m: pairs[m] if m in pairs else pairs[per_mode_modes[0]] for m in modes}
+    label = f"{method}, leave-one-test-out"
+    return _report(tests, by_mode, options, None, label, baselines)
