@@ -321,3 +321,17 @@ def test_predict_with_elastic_lines_smooths_the_step_at_t_f(table, capsys, tmp_p
     h1 = pd.read_csv(out, comment="#")
     f1 = h1.filter(like="force").iloc[:, 0].to_numpy()
     assert np.max(-np.diff(f1)) > 0.3 * single["max_force"]["value"]
+
+
+def test_argument_and_unit_errors_name_the_command_and_the_kind(capsys):
+    with pytest.raises(SystemExit) as info:  # argparse's own exit
+        main(["predict", "--bogus"])
+    assert info.value.code == 2
+    assert capsys.readouterr().err.startswith("parashock predict: error: unrecognized")
+    args = ["predict", "--suspended-weight", "439 lbf", "--snatch-velocity", "225 ft/s"]
+    args += ["--altitude", "6075 ft", "--nominal-diameter"]
+    assert main([*args, "28 s"]) == 2
+    err = capsys.readouterr().err
+    assert "expected a length unit" in err and "(a time)" in err
+    assert main([*args, "28 ft", "--drag-coefficient", "1.7 m"]) == 2
+    assert "expected a plain number (no unit)" in capsys.readouterr().err

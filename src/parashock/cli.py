@@ -863,9 +863,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser.commands = {}
     for name, (help_text, configure, _) in _COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         configure(p)
+        parser.commands[name] = p
     return parser
 
 
@@ -875,10 +877,12 @@ def main(argv: list[str] | None = None) -> int:
     # user chose one
     os.environ.setdefault("MPLBACKEND", "Agg")
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
+    if unknown:  # named by the command they were given to
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     _, _, run = _COMMANDS[args.command]
     try:
         return run(args)

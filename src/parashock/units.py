@@ -59,6 +59,23 @@ DIMENSIONS: dict[str, tuple[str, str]] = {
     "dimensionless": ("dimensionless", ""),
 }
 
+_WANTED = {
+    "length": "a length unit (ft, m, in...)",
+    "area": "an area unit (ft^2, m^2...)",
+    "volume": "a volume unit (ft^3, m^3...)",
+    "force": "a force unit (lbf, N...)",
+    "mass": "a mass unit (kg, lb, slug...)",
+    "velocity": "a velocity unit (ft/s, m/s, fps...)",
+    "density": "a density unit (slug/ft^3, kg/m^3...)",
+    "time": "a time unit (s, ms...)",
+    "angle": "an angle unit (deg, rad)",
+    "dimensionless": "a plain number (no unit)",
+}
+"""How a message names the unit each kind of quantity expects."""
+
+_KIND_OF = {dims: f"a {kind}" for kind, (dims, _) in DIMENSIONS.items() if kind != "angle"}
+_KIND_OF["dimensionless"] = "no dimension"
+
 #: Units written for each kind of quantity by ``--units imperial`` and ``--units si``.
 IMPERIAL = {
     "length": "ft",
@@ -146,12 +163,11 @@ def parse_unit(
     """
     unit_text = text.strip()
     where = {"field": field, "source": source, "line": line}
+    wanted = _WANTED.get(kind, f"a unit of {kind}")
     if not unit_text:
         if kind == "dimensionless":
             return ""
-        raise UnitError(
-            f"expected a unit of {kind} {DIMENSIONS[kind][0]}, found no unit", **where
-        )
+        raise UnitError(f"expected {wanted}, found no unit", **where)
     try:
         unit = _parse_units(_effective_unit(unit_text, kind))
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:
@@ -161,11 +177,10 @@ def parse_unit(
             f"unreadable unit '{unit_text}' ({type(exc).__name__})", **where
         ) from None
     if unit.dimensionality != _dimensionality(kind):
-        raise UnitError(
-            f"expected a unit of {kind} {DIMENSIONS[kind][0]}, found '{unit_text}' "
-            f"{unit.dimensionality}",
-            **where,
+        found = _KIND_OF.get(
+            str(unit.dimensionality), f"of dimension {unit.dimensionality}"
         )
+        raise UnitError(f"expected {wanted}, found '{unit_text}' ({found})", **where)
     if kind == "angle" and unit == ureg.dimensionless:
         raise UnitError("expected an angle unit (deg or rad), found no unit", **where)
     return unit_text
