@@ -335,3 +335,20 @@ def test_argument_and_unit_errors_name_the_command_and_the_kind(capsys):
     assert "expected a length unit" in err and "(a time)" in err
     assert main([*args, "28 ft", "--drag-coefficient", "1.7 m"]) == 2
     assert "expected a plain number (no unit)" in capsys.readouterr().err
+
+
+def test_output_speaks_one_language(table, records, tmp_path, capsys):
+    # counts agree in number, the modes have one spelling, the parachute's weight
+    # is written in the units of the rest
+    out = tmp_path / "one"
+    assert main(["convert", str(records / "0.csv"), "--out", str(out)]) == 0
+    assert "wrote 1 record and 0 test matrices" in capsys.readouterr().out
+    report = tmp_path / "r.csv"
+    assert main(["validate", str(records), "--functions", str(table), "--mode", "both",
+                 "--out", str(report)]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert "prescribed_area dev." in text and "prescribed_area: RMS" in text
+    history = tmp_path / "h.csv"
+    args = [*PREDICT, "--functions", str(table), "--parachute-weight", "25 lbf"]
+    assert main([*args, "--out", str(history)]) == 0
+    assert "# parachute_weight: 25 lbf" in history.read_text()

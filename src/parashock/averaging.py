@@ -402,6 +402,12 @@ def _fit(mean_area, mean_inflow, records, grid, options, settings):
         raise FitError(f"fit of the unique functions failed: {exc}") from None
     finally:
         if problem.bar is not None:
+            # the optimiser stops when it has converged, mostly before the cap: the
+            # bar ends at the iterations it took, not at "5/40"
+            problem.bar.total = problem.bar.n
+            problem.bar.set_postfix_str(
+                "converged" if problem.bar.n < max_iterations else ""
+            )
             problem.bar.close()
     if not np.all(np.isfinite(result.x)):
         raise FitError(f"fit of the unique functions failed: {result.message}")

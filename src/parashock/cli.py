@@ -203,6 +203,11 @@ def _holds_records(folder: Path) -> bool:
     return any(folder.glob("*.h5"))
 
 
+def _count(n: int, one: str, many: str | None = None) -> str:
+    """``"1 record"``, ``"2 records"``."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
 def _print_skipped(skipped) -> None:
     """One line per file or record that was skipped (``--skip-bad``), with why."""
     for source, why in skipped:
@@ -230,10 +235,10 @@ def _run_convert(args) -> int:
 
     dataset = read_dataset(args.dataset)
     written = write_dataset(dataset, Path(args.out))
-    print(
-        f"wrote {len(dataset.records)} records and {len(dataset.matrices)} test matrices "
-        f"to {args.out} ({len(written)} file{'s' if len(written) != 1 else ''})"
-    )
+    records = _count(len(dataset.records), "record")
+    matrices = _count(len(dataset.matrices), "test matrix", "test matrices")
+    files = _count(len(written), "file")
+    print(f"wrote {records} and {matrices} to {args.out} ({files})")
     return 0
 
 
@@ -369,7 +374,7 @@ def _run_extract(args) -> int:
     # the tables' names, known now, must not be inputs either (out may not exist yet)
     _check_outputs([], [*args.dataset], folders=[out], names=[out / n for n in files])
     write_files(out, files)
-    print(f"extracted {len(results)} records into {out}")
+    print(f"extracted {_count(len(results), 'record')} into {out}")
     if peak_only:
         print(
             f"left out {peak_only} test-matrix rows (peak values only, nothing to extract)"
@@ -837,7 +842,7 @@ def _run_synth(args) -> int:
         )
     except ValueError as exc:
         raise UsageError(f"option --only: {exc}") from None
-    print(f"wrote {len(written)} files to {out}")
+    print(f"wrote {_count(len(written), 'file')} to {out}")
     return 0
 
 

@@ -194,9 +194,8 @@ class ValidationReport:
 
 
 def _short(mode: str) -> str:
-    return {"prescribed_area": "prescribed", "pflanz": "Pflanz", "knacke": "Knacke"}.get(
-        mode, mode
-    )
+    """A mode's name as written everywhere; the classic methods by their authors."""
+    return {"pflanz": "Pflanz", "knacke": "Knacke"}.get(mode, mode)
 
 
 def summary(table: pd.DataFrame, modes: Sequence[str]) -> pd.DataFrame:

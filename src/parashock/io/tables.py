@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from parashock.forward.results import HISTORY_COLUMNS
-from parashock.units import from_si, unit_table
+from parashock.units import STANDARD_GRAVITY, from_si, unit_table
 
 __all__ = [
     "format_extraction",
@@ -68,7 +68,9 @@ def condition_lines(conditions, units: str) -> dict[str, str]:
         "nominal_diameter": quantity_text(c.nominal_diameter, "length", units),
         "suspension_line_length": quantity_text(c.line_length, "length", units),
         "suspended_weight": quantity_text(c.suspended_weight, "force", units),
-        "parachute_mass": quantity_text(c.parachute_mass, "mass", units),
+        "parachute_weight": quantity_text(
+            c.parachute_mass * STANDARD_GRAVITY, "force", units
+        ),
         "snatch_velocity": quantity_text(c.snatch_velocity, "velocity", units),
         "air_density": quantity_text(c.air_density, "density", units),
         "trajectory_angle": quantity_text(c.trajectory_angle, "angle", units),
