@@ -220,6 +220,7 @@ def test_predict_refuses_bad_classic_settings(table, capsys, option, word):
     assert len(err) == 1 and word in err[0]
 
 
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.PlausibilityWarning")
 def test_a_solver_failure_on_valid_input_exits_1_with_its_reason(capsys):
     # a valid design whose canopy stops a 0.01 lbf load before it fills
     args = ["predict", "--nominal-diameter", "100 ft", "--suspended-weight", "0.01 lbf"]

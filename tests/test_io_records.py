@@ -4,6 +4,7 @@ import math
 import shutil
 import subprocess
 import sys
+import warnings
 from decimal import Decimal
 from pathlib import Path
 
@@ -134,7 +135,7 @@ def test_valid_record_reads():
         f, np.array([35.1, 36.0, 37.2]) * 4.4482216152605, rtol=1e-15
     )
     t, s = record.area_trace()
-    np.testing.assert_array_equal(t, [0.0, 0.004])  # the empty cell is a missing value
+    np.testing.assert_array_equal(t, [0.0, 0.04])  # the empty cell is a missing value
     np.testing.assert_allclose(s, np.array([10.2, 11.0]) * 0.3048**2, rtol=1e-15)
 
 
@@ -408,6 +409,8 @@ def records(draw):
     return ps.make_record(header, columns, source="hypothesis")
 
 
+# any valid record, plausible or not
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.PlausibilityWarning")
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(record=records())
 def test_any_record_round_trips_through_csv(record):
@@ -416,6 +419,8 @@ def test_any_record_round_trips_through_csv(record):
     assert again.conditions == record.conditions
 
 
+# any valid record, plausible or not
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.PlausibilityWarning")
 @settings(
     max_examples=30,
     deadline=None,
@@ -431,6 +436,8 @@ def test_any_record_round_trips_through_hdf5(record, tmp_path):
     np.testing.assert_array_equal(again.data["force"], record.data["force"])
 
 
+# any valid record, plausible or not
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.PlausibilityWarning")
 @settings(max_examples=150, deadline=None)
 @given(blob=st.binary(max_size=300))
 def test_garbage_gives_a_named_error(blob):
@@ -438,3 +445,33 @@ def test_garbage_gives_a_named_error(blob):
         parse_record(blob.decode("latin-1"), source="garbage")
     except exc.ParashockError:
         pass
+
+
+def test_implausible_values_warn_with_the_field_and_the_range(tmp_path, capsys):
+    valid = (DATA / "record_valid.csv").read_text()
+    cases = {
+        "nominal_diameter": valid.replace("28 ft", "250 ft"),
+        "snatch_velocity": valid.replace("225 ft/s", "2250 ft/s"),
+        "suspended_weight": valid.replace("439 lbf", "0.001 lbf"),
+        "time": valid.replace("time [s]", "time [ms]"),  # seconds written as ms
+    }
+    for field, text in cases.items():
+        with pytest.warns(exc.PlausibilityWarning, match=f"field '{field}'.*plausible"):
+            parse_record(text, source=f"{field}.csv")
+    # on the command line: one line of warning, or with --strict an error (exit 2)
+    path = tmp_path / "big.csv"
+    path.write_text(cases["nominal_diameter"])
+    out = tmp_path / "big.h5"
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", exc.PlausibilityWarning)
+        assert main(["convert", str(path), "--out", str(out)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "warning:" in err[0] and "1-200 ft" in err[0]
+    assert main(["convert", str(path), "--out", str(tmp_path / "b2.h5"), "--strict"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error:" in err[0] and "nominal_diameter" in err[0]
+    assert not (tmp_path / "b2.h5").exists()
+    # the shipped dataset is plausible throughout
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", exc.PlausibilityWarning)
+        ps.read_dataset(Path(__file__).resolve().parents[1] / "datasets" / "usaf-synthetic")

@@ -872,6 +872,11 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (help_text, configure, _) in _COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         configure(p)
+        p.add_argument(
+            "--strict",
+            action="store_true",
+            help="treat implausible values (outside the documented ranges) as errors",
+        )
         parser.commands[name] = p
     return parser
 
@@ -889,8 +894,28 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:  # named by the command they were given to
         parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     _, _, run = _COMMANDS[args.command]
+    import warnings
+
+    from parashock.exceptions import ParashockWarning, PlausibilityWarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, ParashockWarning):
+            text = " ".join(str(message).split())
+            print(f"{PROG} {args.command}: warning: {text}", file=sys.stderr)
+        else:  # pragma: no cover - other libraries' warnings, as Python shows them
+            default_show(message, category, filename, lineno, file, line)
+
+    default_show = warnings.showwarning
     try:
-        return run(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line
+            if args.strict:
+                warnings.simplefilter("error", PlausibilityWarning)
+            return run(args)
+    except PlausibilityWarning as exc:  # --strict (or a caller's filter)
+        message = " ".join(str(exc).split())
+        print(f"{PROG} {args.command}: error: {message}", file=sys.stderr)
+        return 2
     except ParashockError as exc:
         # bad input: 2; valid input on which a solver or a fit failed: 1
         bad_input = isinstance(exc, InputError)

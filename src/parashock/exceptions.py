@@ -33,6 +33,7 @@ __all__ = [
     "ParashockWarning",
     "FitWarning",
     "DataWarning",
+    "PlausibilityWarning",
 ]
 
 
@@ -154,6 +155,10 @@ class ParashockWarning(UserWarning):
 
 class DataWarning(ParashockWarning):
     """Input data that is used with a change the warning states (rows left out...)."""
+
+
+class PlausibilityWarning(ParashockWarning):
+    """A value outside the range the docs state as plausible (``--strict``: an error)."""
 
 
 class FitWarning(ParashockWarning):

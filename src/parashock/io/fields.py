@@ -234,7 +234,7 @@ def conditions_from_fields(
     if drag is not None:
         options["drag_coefficient"] = drag
     try:
-        return Conditions(
+        conditions = Conditions(
             nominal_diameter=q("nominal_diameter"),
             suspended_mass=mass,
             snatch_velocity=q("snatch_velocity"),
@@ -248,3 +248,61 @@ def conditions_from_fields(
         ) from None
     except InputError as exc:  # pragma: no cover - defensive: keep the location
         raise exc.located(source or "") from None
+    warn_implausible(conditions, source=source, lines=lines)
+    return conditions
+
+
+PLAUSIBLE = {
+    "nominal_diameter": (0.3048, 60.96, "m", "1-200 ft"),
+    "snatch_velocity": (3.048, 304.8, "m/s", "10-1000 ft/s"),
+    "canopy_loading": (0.2394, 2394.0, "Pa", "0.005-50 lbf/ft^2"),
+}
+"""Plausible ranges of the conditions (SI low, SI high, SI unit, as documented): a
+value outside gives a :class:`~parashock.exceptions.PlausibilityWarning`. The
+canopy loading is W / (C_Dp Sp_max), the weight over the full-open drag area; it
+catches a weight read in the wrong unit (0.001 lbf for a 28 ft canopy)."""
+
+
+def warn_implausible(conditions, *, source=None, lines=None) -> None:
+    """Warn (one line, the field and the range) about implausible conditions.
+
+    Parameters
+    ----------
+    conditions : Conditions
+        The case.
+    source : str, optional
+        Where it came from.
+    lines : dict, optional
+        ``key -> line`` of the fields.
+    """
+    import warnings
+
+    from parashock.exceptions import PlausibilityWarning
+
+    c = conditions
+    drag_area = c.drag_coefficient * 0.420 * math.pi * c.nominal_diameter**2 / 4
+    values = {
+        "nominal_diameter": c.nominal_diameter,
+        "snatch_velocity": c.snatch_velocity,
+        "canopy_loading": c.suspended_mass * STANDARD_GRAVITY / drag_area,
+    }
+    for key, value in values.items():
+        low, high, unit, stated = PLAUSIBLE[key]
+        if not low <= value <= high:
+            field = "suspended_weight" if key == "canopy_loading" else key
+            line = None if lines is None else lines.get(field)
+            where = ", ".join(
+                p
+                for p in (
+                    f"{source}:{line}" if source and line else source,
+                    f"field '{field}'",
+                )
+                if p
+            )
+            what = "canopy loading W/(C_D S)_0" if key == "canopy_loading" else key
+            warnings.warn(
+                f"{where}: {what} {value:.4g} {unit} is outside the plausible range "
+                f"{stated}",
+                PlausibilityWarning,
+                stacklevel=3,
+            )

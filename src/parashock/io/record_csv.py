@@ -425,9 +425,33 @@ def parse_record(buffer, source: str | None = None) -> TestRecord:
             field="test_id",
         )
     table, units, labels = _parse_table(lines[i:], i + 1, source)
-    return TestRecord.from_parts(
+    record = TestRecord.from_parts(
         header, table, units, labels, source=source, lines=header_lines
     )
+    _warn_implausible_span(record, i + 1)
+    return record
+
+
+RECORD_SPAN = (0.01, 60.0)
+"""Plausible time span of a record, 10 ms to 60 s: a column in ms holding seconds
+spans a thousandth of its true length, one in s holding ms a thousand times it. [s]"""
+
+
+def _warn_implausible_span(record: TestRecord, line: int) -> None:
+    import warnings
+
+    from parashock.exceptions import PlausibilityWarning
+
+    t = record.data["time"].to_numpy()
+    span = float(t[-1] - t[0]) if t.size else 0.0
+    low, high = RECORD_SPAN
+    if not low <= span <= high:
+        warnings.warn(
+            f"{record.source}:{line}, field 'time': the record spans {span:.4g} s, "
+            "outside the plausible range 10 ms-60 s (is the time unit right?)",
+            PlausibilityWarning,
+            stacklevel=3,
+        )
 
 
 def read_record(path) -> TestRecord:
