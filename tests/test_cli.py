@@ -353,3 +353,25 @@ def test_output_speaks_one_language(table, records, tmp_path, capsys):
     args = [*PREDICT, "--functions", str(table), "--parachute-weight", "25 lbf"]
     assert main([*args, "--out", str(history)]) == 0
     assert "# parachute_weight: 25 lbf" in history.read_text()
+
+
+def test_history_is_written_to_the_solvers_precision(table, tmp_path):
+    import pandas as pd
+
+    out = tmp_path / "h.csv"
+    assert main([*PREDICT, "--functions", str(table), "--out", str(out)]) == 0
+    rows = [line for line in out.read_text().splitlines() if not line.startswith("#")]
+    numbers = [cell for row in rows[1:] for cell in row.split(",") if cell]
+    digits = [
+        len(c.lstrip("-").replace(".", "").split("e")[0].lstrip("0")) for c in numbers
+    ]
+    assert max(digits) <= 8  # never the 17 digits of a float's round-off
+    # and the values read back as the solver's to 8 significant digits
+    from conftest import USAF44
+
+    from parashock.atmosphere import air_density
+
+    case = USAF44.replace(filling_time=None, air_density=air_density(6075 * 0.3048))
+    ref = solve(ps.functions.read_functions(table), case)
+    f = pd.read_csv(out, comment="#")["force [lbf]"].to_numpy()
+    np.testing.assert_allclose(f * 4.4482216152605, ref.history["force"], rtol=1e-7)

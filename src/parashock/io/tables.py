@@ -35,18 +35,33 @@ def quantity_text(value_si: float, kind: str, units: str, digits: int = 8) -> st
     return f"{number:.{digits}g} {unit}".strip()
 
 
-def _cell(value) -> str:
+def _cell(value, digits: int | None = None) -> str:
     if isinstance(value, bool | np.bool_):
         return "true" if value else "false"
     if isinstance(value, str):
         return value if "," not in value else '"' + value.replace('"', '""') + '"'
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return ""
-    return repr(float(value))
+    return repr(float(value)) if digits is None else f"{float(value):.{digits}g}"
 
 
-def format_table(magic: str, header: dict[str, str], columns: dict[str, np.ndarray]) -> str:
-    """A ``# parashock ...`` CSV text: header lines, then labelled columns."""
+HISTORY_DIGITS = 8
+"""Significant digits of a written force-time history: the reference solver is
+exact to about 1e-9 relative (rtol 1e-10), the batch solver to 1e-7, so further
+digits would only write the solvers' round-off. [-]"""
+
+
+def format_table(
+    magic: str,
+    header: dict[str, str],
+    columns: dict[str, np.ndarray],
+    digits: int | None = None,
+) -> str:
+    """A ``# parashock ...`` CSV text: header lines, then labelled columns.
+
+    ``digits``: significant digits of the numbers (default: every digit, the
+    shortest text that reads back to the same float).
+    """
     out = io.StringIO()
     out.write(f"# parashock {magic} v1\n")
     for key, value in header.items():
@@ -56,7 +71,8 @@ def format_table(magic: str, header: dict[str, str], columns: dict[str, np.ndarr
     arrays = [np.asarray(columns[n]) for n in names]
     for row in zip(*arrays, strict=True):
         out.write(
-            ",".join(_cell(v.item() if hasattr(v, "item") else v) for v in row) + "\n"
+            ",".join(_cell(v.item() if hasattr(v, "item") else v, digits) for v in row)
+            + "\n"
         )
     return out.getvalue()
 
@@ -141,4 +157,4 @@ def format_history(result, units: str = "imperial", extra: dict | None = None) -
         unit = u[kind]
         label = f"{name} [{unit}]" if unit else name
         columns[label] = from_si(values, unit, kind) if unit else values
-    return format_table("history", header, columns)
+    return format_table("history", header, columns, digits=HISTORY_DIGITS)
