@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from parashock.exceptions import ExtractionError
-from parashock.extraction.forcefit import fit_force
+from parashock.extraction.forcefit import _BLOCK_ROWS, _NestedFits, fit_force
 
 TRUE = np.polynomial.Polynomial([200.0, 1500.0, -4000.0, 9000.0, -5000.0, -1500.0])
 
@@ -51,3 +51,22 @@ def test_too_few_samples():
         fit_force([0, 0.5, 1.0], [1, 2, 3], "bic")
     with pytest.raises(ExtractionError, match="samples"):
         fit_force([0, 0.5, 1.0], [1, 2, 3], 4)
+
+
+@pytest.mark.parametrize("n", [40, 2 * _BLOCK_ROWS + 17])
+def test_blockwise_qr_matches_numpy_least_squares_for_every_degree(n):
+    # the tall-skinny QR in blocks against numpy's SVD least squares on the whole
+    # Vandermonde matrix (an independent solver); the Chebyshev-Vandermonde matrix of
+    # evenly spread points is well conditioned (cond < 1e2 up to degree 12), so both
+    # agree to ~1e-12 relative; 1e-9 leaves room for the conditioning
+    rng = np.random.default_rng(5)
+    T = np.sort(rng.uniform(0, 1, n))
+    F = TRUE(T) + rng.normal(0, 20, n)
+    nested = _NestedFits(T, F, 12, (0.0, 1.0))
+    for degree in range(13):
+        poly, rss = nested.fit(degree)
+        reference = np.polynomial.Chebyshev.fit(T, F, degree, domain=(0.0, 1.0))
+        scale = np.max(np.abs(reference.coef))
+        np.testing.assert_allclose(poly.coef, reference.coef, rtol=0, atol=1e-9 * scale)
+        direct = float(np.sum((reference(T) - F) ** 2))
+        assert rss == pytest.approx(direct, rel=1e-9)

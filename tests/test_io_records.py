@@ -16,8 +16,9 @@ from hypothesis import strategies as st
 import parashock as ps
 from parashock import exceptions as exc
 from parashock.cli import main
+from parashock.data import find_dataset
 from parashock.io import read_hdf5, write_hdf5
-from parashock.io.record_csv import format_record, parse_record
+from parashock.io.record_csv import _parse_record_fast, format_record, parse_record
 
 DATA = Path(__file__).parent / "data"
 BAD = DATA / "records_bad"
@@ -445,6 +446,64 @@ def test_garbage_gives_a_named_error(blob):
         parse_record(blob.decode("latin-1"), source="garbage")
     except exc.ParashockError:
         pass
+
+
+# any valid record, plausible or not
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.PlausibilityWarning")
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(record=records())
+def test_bulk_reader_agrees_with_the_line_by_line_reader(record):
+    # the bulk reader (bytes, pandas' C parser) against the line-by-line one (str,
+    # Python's float): the same record, bit for bit
+    text = format_record(record)
+    assert _parse_record_fast(text.encode(), "bulk") is not None  # the bulk path ran
+    bulk = parse_record(text.encode(), source="bulk")
+    assert bulk == record and bulk.conditions == record.conditions
+
+
+def test_bulk_reader_agrees_on_every_shipped_record():
+    for path in sorted(find_dataset("usaf-synthetic").glob("*.csv")):
+        raw = path.read_bytes()
+        if not raw.startswith(b"# parashock record"):
+            continue
+        bulk = _parse_record_fast(raw, str(path))
+        assert bulk is not None, path.name
+        assert bulk == parse_record(raw.decode(), source=str(path)), path.name
+
+
+ROWS = "time [s],force [lbf],projected_area [ft^2]\n0,1,\n0.1,2,0.5\n"
+
+
+@pytest.mark.parametrize(
+    ("rows", "word"),
+    [
+        ("0.2,3\n", "truncated"),  # a row short of a cell
+        ("0.2,3,1,4\n", "truncated"),  # a cell too many
+        ("0.2,1e999,\n", "finite"),  # overflow to inf
+        ("0.2,nan,\n", "nan"),
+        ("0.2,3,-1\n", "projected_area"),
+        ("0.05,3,\n", "strictly increasing"),
+        (",3,\n", "time"),
+        ("0.2,3;0,\n", "3;0"),
+    ],
+)
+def test_rows_the_bulk_reader_refuses_get_the_line_by_line_error(rows, word, tmp_path):
+    head = (DATA / "record_valid.csv").read_text().split("time [")[0]
+    path = tmp_path / "bad.csv"
+    path.write_text(head + ROWS + rows)
+    with pytest.raises(exc.InputError) as info:
+        ps.read_record(path)
+    message = str(info.value)
+    assert word in message
+    assert f"bad.csv:{len((head + ROWS).splitlines()) + 1}" in message  # the line
+
+
+def test_comment_lines_inside_the_table_are_skipped(tmp_path):
+    head = (DATA / "record_valid.csv").read_text().split("time [")[0]
+    path = tmp_path / "comment.csv"
+    path.write_text(head + ROWS + "# a note\n0.2,3,\n")
+    record = ps.read_record(path)
+    np.testing.assert_array_equal(record.table["force"], [1, 2, 3])
 
 
 def test_implausible_values_warn_with_the_field_and_the_range(tmp_path, capsys):

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import Chebyshev
+from numpy.polynomial.chebyshev import chebvander
 
 from parashock.exceptions import ExtractionError, FitError, OptionsError
 
@@ -67,11 +68,57 @@ class ForceFit:
         ).coef
 
 
-def _fit(T, F, degree, domain):
-    try:
-        return Chebyshev.fit(T, F, degree, domain=domain)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise FitError(f"polynomial fit of degree {degree} failed: {exc}") from None
+_BLOCK_ROWS = 1 << 15
+"""Samples brought into the factorisation at a time: memory stays bounded (a few
+MB) whatever the record's length."""
+
+
+class _NestedFits:
+    """Least-squares Chebyshev fits of every degree up to ``top`` from one QR.
+
+    The samples' Chebyshev-Vandermonde matrix V (columns T_0..T_top of the mapped
+    time) with the force appended, [V | F], is reduced to its triangular factor R
+    block by block (each block stacked under the R so far and factored again: the
+    tall-skinny QR), so no n x (top + 1) matrix is ever formed. The fit of degree d
+    uses the leading d + 1 columns: it solves R[:d+1, :d+1] c = R[:d+1, -1], and
+    since [V | F] = Q R with orthonormal Q, its residual sum of squares is
+    ||R[:, :d+1] c - R[:, -1]||^2 exactly.
+    """
+
+    def __init__(self, T, F, top: int, domain):
+        self.top = top
+        self.domain = domain
+        low, high = domain
+        scale = 2.0 / (high - low) if high > low else 1.0
+        r = np.zeros((0, top + 2))
+        for begin in range(0, T.size, _BLOCK_ROWS):
+            x = (T[begin : begin + _BLOCK_ROWS] - low) * scale - 1.0
+            block = np.empty((x.size, top + 2))
+            block[:, :-1] = chebvander(x, top)
+            block[:, -1] = F[begin : begin + _BLOCK_ROWS]
+            try:
+                r = np.linalg.qr(np.vstack([r, block]), mode="r")
+            except np.linalg.LinAlgError as exc:
+                raise FitError(f"polynomial fit failed: {exc}") from None
+        self.r = r
+
+    def fit(self, degree: int) -> tuple[Chebyshev, float]:
+        """The fit of ``degree`` and its residual sum of squares. [N], [N^2]"""
+        k = degree + 1
+        coef, *_ = np.linalg.lstsq(self.r[:k, :k], self.r[:k, -1], rcond=None)
+        if not np.all(np.isfinite(coef)):
+            raise FitError(f"polynomial fit of degree {degree} failed: no finite solution")
+        rss = float(np.sum((self.r[:, :k] @ coef - self.r[:, -1]) ** 2))
+        return Chebyshev(coef, domain=self.domain), rss
+
+
+def _rms(poly: Chebyshev, T, F) -> float:
+    """Root-mean-square residual, evaluated block by block. [N]"""
+    total = 0.0
+    for begin in range(0, T.size, _BLOCK_ROWS):
+        part = slice(begin, begin + _BLOCK_ROWS)
+        total += float(np.sum((poly(T[part]) - F[part]) ** 2))
+    return float(np.sqrt(total / T.size))
 
 
 def fit_force(
@@ -116,7 +163,8 @@ def fit_force(
     t = np.asarray(T, dtype=float)
     f = np.asarray(force, dtype=float)
     keep = np.isfinite(t) & np.isfinite(f)
-    t, f = t[keep], f[keep]
+    if not keep.all():
+        t, f = t[keep], f[keep]
     n = t.size
     if domain is None:
         domain = (float(t.min()), float(t.max())) if n else (0.0, 1.0)
@@ -125,9 +173,8 @@ def fit_force(
             raise ExtractionError(
                 f"expected more than {degree + 1} force samples, found {n}"
             )
-        poly = _fit(t, f, int(degree), domain)
-        rms = float(np.sqrt(np.mean((poly(t) - f) ** 2)))
-        return ForceFit(poly, int(degree), rms, "fixed", n, domain)
+        poly, _ = _NestedFits(t, f, int(degree), domain).fit(int(degree))
+        return ForceFit(poly, int(degree), _rms(poly, t, f), "fixed", n, domain)
     if degree not in DEGREE_CRITERIA:
         raise OptionsError(
             f"degree: expected an integer or one of {DEGREE_CRITERIA}, found {degree!r}"
@@ -138,27 +185,30 @@ def fit_force(
             f"expected at least {3 * (min_degree + 1)} force samples to choose a degree, "
             f"found {n}"
         )
-    scores: dict[int, float] = {}
-    fits: dict[int, Chebyshev] = {}
-    for deg in range(min_degree, top + 1):
-        poly = _fit(t, f, deg, domain)
-        fits[deg] = poly
-        if degree == "cv":
-            order = np.argsort(t)
-            errors = 0.0
-            for k in range(folds):
-                test = order[k::folds]
-                train = np.setdiff1d(order, test)
-                part = _fit(t[train], f[train], deg, domain)
-                errors += float(np.sum((part(t[test]) - f[test]) ** 2))
-            scores[deg] = errors / n
-        else:
-            rss = float(np.sum((poly(t) - f) ** 2))
-            rss = max(rss, np.finfo(float).tiny)
-            k = deg + 1
-            penalty = np.log(n) if degree == "bic" else 2.0
-            scores[deg] = n * np.log(rss / n) + penalty * k
+    nested = _NestedFits(t, f, top, domain)
+    fits = {deg: nested.fit(deg) for deg in range(min_degree, top + 1)}
+    if degree == "cv":
+        scores = _cross_validation_scores(t, f, top, min_degree, folds, domain)
+    else:
+        penalty = np.log(n) if degree == "bic" else 2.0
+        scores = {
+            deg: n * np.log(max(rss, np.finfo(float).tiny) / n) + penalty * (deg + 1)
+            for deg, (_, rss) in fits.items()
+        }
     best = min(scores, key=scores.get)
-    poly = fits[best]
-    rms = float(np.sqrt(np.mean((poly(t) - f) ** 2)))
-    return ForceFit(poly, best, rms, degree, n, domain, scores)
+    poly = fits[best][0]
+    return ForceFit(poly, best, _rms(poly, t, f), degree, n, domain, scores)
+
+
+def _cross_validation_scores(t, f, top, min_degree, folds, domain) -> dict[int, float]:
+    """Mean squared prediction error of every degree, interleaved folds in time."""
+    order = np.argsort(t)
+    errors = dict.fromkeys(range(min_degree, top + 1), 0.0)
+    for k in range(folds):
+        test = order[k::folds]
+        train = np.setdiff1d(order, test)
+        nested = _NestedFits(t[train], f[train], top, domain)
+        for deg in errors:
+            part, _ = nested.fit(deg)
+            errors[deg] += float(np.sum((part(t[test]) - f[test]) ** 2))
+    return {deg: e / t.size for deg, e in errors.items()}

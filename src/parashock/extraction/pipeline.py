@@ -185,8 +185,8 @@ def _checked_grid(grid) -> np.ndarray:
 def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> ForceFit:
     """Step 1: the least-squares polynomial F(T) over the fill, 0 <= T <= 1."""
     t_force, f_force = record.force_trace()
-    T_force = t_force / tf
-    before = int(np.sum(T_force < 0))
+    # time increases: the fill's samples are one slice (views, no copies of a long log)
+    before = int(np.searchsorted(t_force, 0.0, side="left"))
     if before:
         # pre-trigger data: time 0 is the snatch-force peak, the fit starts there
         warnings.warn(
@@ -195,11 +195,12 @@ def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> For
             DataWarning,
             stacklevel=3,
         )
-    inside = (T_force >= 0) & (T_force <= 1.0 + 1e-12)
+    T_force = t_force[before:] / tf
+    end = int(np.searchsorted(T_force, 1.0 + 1e-12, side="right"))
     try:
         return fit_force(
-            T_force[inside],
-            f_force[inside],
+            T_force[:end],
+            f_force[before : before + end],
             degree,
             max_degree=max_degree,
             domain=(0.0, 1.0),

@@ -26,6 +26,7 @@ __all__ = [
     "format_number",
     "safe_name",
     "check_text",
+    "read_bytes",
     "read_text",
     "split_row",
     "parse_label",
@@ -98,8 +99,8 @@ def check_text(raw: bytes, source: str) -> str:
         ) from None
 
 
-def read_text(path: Path) -> str:
-    """Read a file as text, with a named error when it cannot be read or is binary."""
+def read_bytes(path: Path) -> bytes:
+    """Read a file's bytes, with a named error when it cannot be read."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -110,7 +111,12 @@ def read_text(path: Path) -> str:
         ) from None
     except OSError as exc:
         raise FileFormatError(f"cannot read ({exc.strerror})", source=str(path)) from None
-    return check_text(raw, str(path))
+    return raw
+
+
+def read_text(path: Path) -> str:
+    """Read a file as text, with a named error when it cannot be read or is binary."""
+    return check_text(read_bytes(path), str(path))
 
 
 def split_row(line: str) -> list[str]:

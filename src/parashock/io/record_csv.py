@@ -35,11 +35,12 @@ from parashock.io.csvtext import (
     RECORD_MAGIC,
     canonical_column,
     check_extra_unit,
+    check_text,
     format_number,
     parse_label,
     parse_number,
     quote_cell,
-    read_text,
+    read_bytes,
     split_row,
 )
 from parashock.io.fields import conditions_from_fields
@@ -146,7 +147,7 @@ class TestRecord:
                 out["projected_area"] = np.pi * diameter**2 / 4
             else:
                 out[name] = to_si(values, self.units[name], kind)
-        return pd.DataFrame(out)
+        return pd.DataFrame(out, copy=False)
 
     @property
     def has_force(self) -> bool:
@@ -167,6 +168,8 @@ class TestRecord:
         t = self.data["time"].to_numpy()
         f = self.data["force"].to_numpy()
         keep = np.isfinite(f)
+        if keep.all():  # a force sample in every row: the columns themselves
+            return t, f
         return t[keep], f[keep]
 
     def area_trace(self) -> tuple[np.ndarray, np.ndarray]:
@@ -351,22 +354,11 @@ def _check_samples(array, canon, labels, line_numbers, source) -> None:
                 )
 
 
-def parse_record(buffer, source: str | None = None) -> TestRecord:
-    """Read a record from an open text buffer (see :func:`read_record`).
+def _parse_header(lines, source):
+    """The header keys of a record's first lines, and the index of the table's header.
 
-    Parameters
-    ----------
-    buffer : io.TextIOBase or str
-        The record's text, or a buffer holding it.
-    source : str, optional
-        Name used in error messages.
-
-    Returns
-    -------
-    TestRecord
+    ``lines`` holds at least every line up to the column header row.
     """
-    text = buffer if isinstance(buffer, str) else buffer.read()
-    lines = text.splitlines()
     first = next((i for i, s in enumerate(lines) if s.strip()), None)
     if first is None:
         raise HeaderError("expected a record, found an empty file", source=source, line=1)
@@ -424,12 +416,130 @@ def parse_record(buffer, source: str | None = None) -> TestRecord:
             source=source,
             field="test_id",
         )
-    table, units, labels = _parse_table(lines[i:], i + 1, source)
+    return header, header_lines, i
+
+
+def _record(header, header_lines, table, units, labels, source, table_line):
     record = TestRecord.from_parts(
         header, table, units, labels, source=source, lines=header_lines
     )
-    _warn_implausible_span(record, i + 1)
+    _warn_implausible_span(record, table_line)
     return record
+
+
+def parse_record(buffer, source: str | None = None) -> TestRecord:
+    """Read a record from its text or bytes, or a buffer (see :func:`read_record`).
+
+    Parameters
+    ----------
+    buffer : str, bytes or io.IOBase
+        The record's text (or its UTF-8 bytes), or a buffer holding it.
+    source : str, optional
+        Name used in error messages.
+
+    Returns
+    -------
+    TestRecord
+    """
+    data = buffer if isinstance(buffer, str | bytes) else buffer.read()
+    if isinstance(data, bytes):
+        record = _parse_record_fast(data, source)
+        if record is not None:
+            return record
+        data = check_text(data, source)
+    lines = data.splitlines()
+    header, header_lines, i = _parse_header(lines, source)
+    table, units, labels = _parse_table(lines[i:], i + 1, source)
+    return _record(header, header_lines, table, units, labels, source, i + 1)
+
+
+_NUMERIC_BYTES = np.zeros(256, dtype=bool)
+_NUMERIC_BYTES[np.frombuffer(b"0123456789.,eE+- \t\r\n", dtype=np.uint8)] = True
+_BLOCK = 1 << 22  # bytes checked at a time: bounded temporaries on long records
+_CHUNK_ROWS = 1 << 17  # rows parsed at a time, into one preallocated array
+
+
+def _parse_record_fast(raw: bytes, source) -> TestRecord | None:
+    """A well-formed record's table parsed in bulk, in memory bounded by the file's.
+
+    Returns ``None`` (the caller then parses line by line, which names the line at
+    fault) unless the table holds only numbers, commas and blanks, every row has
+    one cell a column, time increases and no area is negative.
+    """
+    start = 3 if raw.startswith(b"\xef\xbb\xbf") else 0
+    if raw.find(b"\x00") >= 0:
+        return None
+    head: list[str] = []
+    position = start
+    while True:  # the header lines and the column header row
+        stop = raw.find(b"\n", position)
+        stop = len(raw) if stop < 0 else stop + 1
+        try:
+            text = raw[position:stop].decode("utf-8")
+        except UnicodeDecodeError:
+            return None
+        head.append(text)
+        position = stop
+        stripped = text.strip()
+        if (stripped and not stripped.startswith("#")) or stop >= len(raw):
+            break
+    header, header_lines, i = _parse_header(head, source)
+    canon, units, labels = _parse_column_header(head[i], i + 1, source)
+    array = _numeric_body(raw, position, len(canon))
+    if array is None or not _samples_valid(array, canon):
+        return None
+    table = pd.DataFrame(array, columns=canon, copy=False)
+    return _record(header, header_lines, table, units, labels, source, i + 1)
+
+
+def _numeric_body(raw: bytes, offset: int, width: int) -> np.ndarray | None:
+    """The rows after ``offset`` as a float array, or ``None`` where not plain numbers."""
+    view = np.frombuffer(raw, dtype=np.uint8, offset=offset) if offset < len(raw) else None
+    if view is None:
+        return None
+    for begin in range(0, view.size, _BLOCK):
+        if not _NUMERIC_BYTES[view[begin : begin + _BLOCK]].all():
+            return None
+    buffer = io.BytesIO(raw)
+    buffer.seek(offset)
+    array = np.empty((raw.count(b"\n", offset) + 1, width))  # rows at most
+    rows = 0
+    try:
+        with pd.read_csv(
+            buffer,
+            header=None,
+            names=range(width),
+            dtype="float64",
+            na_values=[""],
+            keep_default_na=False,
+            engine="c",
+            index_col=False,
+            skip_blank_lines=True,
+            chunksize=_CHUNK_ROWS,
+        ) as reader:
+            for chunk in reader:
+                array[rows : rows + len(chunk)] = chunk.to_numpy(dtype=float)
+                rows += len(chunk)
+    except (ValueError, pd.errors.ParserError):
+        return None
+    array = array[:rows]
+    commas = raw.count(b",", offset)
+    if array.shape[0] == 0 or commas != array.shape[0] * (width - 1):
+        return None  # a row with too few or too many cells
+    if np.isinf(array).any():
+        return None  # an overflowing exponent: the line-by-line parser names it
+    return array
+
+
+def _samples_valid(array: np.ndarray, canon: list[str]) -> bool:
+    """Time present and strictly increasing; areas and diameters not negative."""
+    time = array[:, canon.index("time")]
+    if np.isnan(time).any() or np.any(np.diff(time) <= 0):
+        return False
+    for key in ("projected_area", "projected_diameter"):
+        if key in canon and np.any(array[:, canon.index(key)] < 0):
+            return False
+    return True
 
 
 RECORD_SPAN = (0.01, 60.0)
@@ -442,8 +552,9 @@ def _warn_implausible_span(record: TestRecord, line: int) -> None:
 
     from parashock.exceptions import PlausibilityWarning
 
-    t = record.data["time"].to_numpy()
-    span = float(t[-1] - t[0]) if t.size else 0.0
+    t = record.table["time"].to_numpy()
+    ends = to_si(t[[0, -1]], record.units["time"], "time") if t.size else (0.0, 0.0)
+    span = float(ends[1] - ends[0])
     low, high = RECORD_SPAN
     if not low <= span <= high:
         warnings.warn(
@@ -474,7 +585,7 @@ def read_record(path) -> TestRecord:
         With the file, line and field at fault.
     """
     path = Path(path)
-    return parse_record(read_text(path), source=str(path))
+    return parse_record(read_bytes(path), source=str(path))
 
 
 def format_record(record: TestRecord) -> str:

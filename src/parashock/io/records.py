@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from parashock.exceptions import (
     HeaderError,
 )
-from parashock.io.csvtext import RECORD_MAGIC, read_text, split_row
+from parashock.io.csvtext import RECORD_MAGIC, check_text, read_bytes, split_row
 from parashock.io.matrix_csv import TestMatrix, parse_matrix
 from parashock.io.record_csv import TestRecord, parse_record
 
 __all__ = ["read_csv_file"]
+
+_RECORD_START = re.compile(rb"(?:\xef\xbb\xbf)?\s*#")
+"""A record's first non-blank line is a comment line (its magic)."""
 
 
 def read_csv_file(path) -> TestRecord | TestMatrix:
@@ -21,10 +25,11 @@ def read_csv_file(path) -> TestRecord | TestMatrix:
     with a ``test_id`` column.
     """
     path = Path(path)
-    text = read_text(path)
+    raw = read_bytes(path)
+    if _RECORD_START.match(raw):
+        return parse_record(raw, source=str(path))  # in bulk: records can be long
+    text = check_text(raw, str(path))
     first = next((s.strip() for s in text.splitlines() if s.strip()), "")
-    if first.startswith("#"):
-        return parse_record(text, source=str(path))
     labels = [c.strip().lower() for c in split_row(first)]
     if "test_id" in labels:
         return parse_matrix(text, source=str(path))
