@@ -25,6 +25,7 @@ from parashock.forward.batch import solve_batch
 from parashock.forward.reference import solve
 from parashock.forward.twobody import ElasticLines, nylon_lines
 from parashock.functions import InputFunctions, read_functions, write_functions
+from parashock.ingest import import_campaign, import_test, read_film, read_log
 from parashock.io import (
     Dataset,
     TestMatrix,
@@ -56,12 +57,16 @@ __all__ = [
     "ValidationReport",
     "derive",
     "extract",
+    "import_campaign",
+    "import_test",
     "knacke",
     "leave_one_out",
     "make_record",
     "nylon_lines",
     "pflanz",
     "read_dataset",
+    "read_film",
+    "read_log",
     "read_functions",
     "read_matrix",
     "read_record",

@@ -250,6 +250,217 @@ register(
 )
 
 
+# ------------------------------------------------------------------------------ import
+
+
+def _configure_import(p):
+    from parashock.ingest import TIME_ZEROS
+    from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS
+
+    files = p.add_argument_group("files")
+    files.add_argument(
+        "--force",
+        metavar="LOG",
+        help="force or acceleration log (delimited text, .xlsx or .tdms)",
+    )
+    files.add_argument(
+        "--film",
+        metavar="FILM",
+        help="film table (time or frame; projected_area or projected_diameter readings)",
+    )
+    files.add_argument(
+        "--conditions",
+        metavar="TEST.toml",
+        help='test sheet: the record header keys (nominal_diameter = "28 ft")',
+    )
+    files.add_argument(
+        "--manifest",
+        metavar="TESTS.csv",
+        help="one row per test (log, film, conditions, options): import "
+        "a campaign into --out DIR or FILE.h5",
+    )
+    files.add_argument(
+        "--out", required=True, help="RECORD.csv (or DIR, FILE.h5 with --manifest)"
+    )
+    log = p.add_argument_group("the log")
+    log.add_argument("--force-column", help="force column: name, number or GROUP/CHANNEL")
+    log.add_argument("--force-unit", help="force unit when the header gives none")
+    log.add_argument(
+        "--force-scale",
+        metavar="Q",
+        help="force per reading of a column in counts or volts ('0.0125 lbf')",
+    )
+    log.add_argument(
+        "--acceleration-column",
+        metavar="NAME[,NAME...]",
+        help="the load's acceleration instead of force: ax, -ax (sign "
+        "flipped) or ax,ay,az (magnitude, a deceleration)",
+    )
+    log.add_argument(
+        "--acceleration-unit", help="g, m/s^2 or ft/s^2 when the header gives none"
+    )
+    log.add_argument("--time-column", help="the clock's column (default: found by name)")
+    log.add_argument(
+        "--sample-rate",
+        metavar="Q",
+        help="samples per second ('10 kHz'): the clock of a log without a time column",
+    )
+    log.add_argument(
+        "--log-start",
+        metavar="TIME",
+        help="clock or date-time that text times count from (default: the first sample)",
+    )
+    log.add_argument("--sheet", help="worksheet of an .xlsx log (default: the first)")
+    log.add_argument(
+        "--time-zero",
+        choices=TIME_ZEROS,
+        default="snatch",
+        help="t = 0 of the record: the snatch-force peak (default), line "
+        "stretch, or the log's own zero",
+    )
+    log.add_argument(
+        "--line-stretch-level",
+        type=float,
+        default=0.1,
+        help="line stretch: this fraction of the snatch peak's rise (0.1)",
+    )
+    log.add_argument(
+        "--tare",
+        action="store_true",
+        help="remove the mean of the pre-trigger samples (load-cell offset)",
+    )
+    film = p.add_argument_group("the film")
+    film.add_argument("--frame-rate", metavar="Q", help="frames per second ('64 fps')")
+    film.add_argument(
+        "--frame-zero",
+        type=float,
+        default=0.0,
+        metavar="N",
+        help="the frame at which the log's clock reads 0 (0)",
+    )
+    keys = p.add_argument_group("header keys (override the test sheet; must agree with it)")
+    for key in ("test_id", *QUANTITY_FIELDS, *[k for k in TEXT_FIELDS if k != "test_id"]):
+        keys.add_argument(f"--{key.replace('_', '-')}", dest=f"key_{key}", metavar="VALUE")
+    p.add_argument(
+        "--skip-bad",
+        action="store_true",
+        help="with --manifest: go on past tests that cannot be imported",
+    )
+
+
+_IMPORT_OPTIONS = (
+    "force_column",
+    "force_unit",
+    "force_scale",
+    "acceleration_column",
+    "acceleration_unit",
+    "time_column",
+    "sample_rate",
+    "log_start",
+    "sheet",
+    "time_zero",
+    "line_stretch_level",
+    "tare",
+    "frame_rate",
+    "frame_zero",
+)
+
+
+def _run_import(args) -> int:
+    from parashock.ingest import import_campaign, import_test
+    from parashock.io.record_csv import format_record
+
+    options = {k: getattr(args, k) for k in _IMPORT_OPTIONS}
+    fields = {k[4:]: v for k, v in vars(args).items() if k.startswith("key_") and v}
+    out = Path(args.out)
+    if args.manifest:
+        if args.force or args.film or args.conditions:
+            raise UsageError("give --manifest, or --force/--film/--conditions, not both")
+        defaults = {k: v for k, v in options.items() if v not in (None, False)}
+        if fields:
+            raise UsageError("header keys go in each test's sheet with --manifest")
+        manifest = Path(args.manifest)
+        records, failures = import_campaign(
+            manifest, skip_bad=args.skip_bad, progress=True, **defaults
+        )
+        inputs = [manifest, *_manifest_inputs(manifest)]
+        _write_campaign(records, out, inputs)
+        for line, why in failures:
+            print(f"skipped {manifest} line {line}: {' '.join(why.split())}")
+        print(f"wrote {_count(len(records), 'record')} to {out}")
+        return 0
+    if not args.force:
+        raise UsageError("expected --force LOG (or --manifest TESTS.csv)")
+    _check_outputs([out], [p for p in (args.force, args.film, args.conditions) if p])
+    if out.suffix.lower() != ".csv":
+        raise UsageError(f"'{out}': expected a record file RECORD.csv")
+    result = import_test(
+        args.force, args.film, args.conditions, fields=fields, details=True, **options
+    )
+    from parashock.io.atomic import commit_outputs
+
+    text = format_record(result.record)
+    commit_outputs({out: lambda tmp: tmp.write_text(text, encoding="utf-8")})
+    for notice in result.notices:
+        print(notice)
+    r = result.record
+    print(
+        f"wrote {out}: {r.test_id}, {_count(len(r.table), 'row')}, t = 0 at "
+        f"{result.time_zero:.6g} s on the log's clock, {result.pre_trigger_rows} "
+        "pre-trigger rows dropped"
+        + (f", tare {result.tare_offset:.4g} {r.units['force']}" if args.tare else "")
+    )
+    return 0
+
+
+def _manifest_inputs(manifest: Path) -> list[Path]:
+    from parashock.ingest import read_manifest
+
+    return [
+        row[k]
+        for row in read_manifest(manifest)
+        for k in ("force", "film", "conditions")
+        if k in row
+    ]
+
+
+def _write_campaign(records, out: Path, inputs) -> None:
+    from parashock.io import write_hdf5
+    from parashock.io.atomic import commit_outputs
+    from parashock.io.csvtext import safe_name
+    from parashock.io.record_csv import format_record
+
+    if out.suffix.lower() in (".h5", ".hdf5"):
+        _check_outputs([out], inputs)
+        commit_outputs({out: lambda tmp: write_hdf5(records, [], tmp)})
+        return
+    names = [out / f"{safe_name(r.test_id)}.csv" for r in records]
+    _check_outputs([], inputs, names=names)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"'{out}': expected an output folder or FILE.h5, found a file")
+    existing = [n for n in names if n.exists()]
+    if existing:
+        raise UsageError(
+            f"'{existing[0]}': a record of that name is there already "
+            "(nothing is written over)"
+        )
+    writers = {
+        n.name: (lambda text: lambda tmp: tmp.write_text(text, encoding="utf-8"))(
+            format_record(r)
+        )
+        for n, r in zip(names, records, strict=True)
+    }
+    commit_outputs(folders={out: writers})
+
+
+register(
+    "import",
+    "import raw test data (force or acceleration log, film table, test sheet) as a record",
+    _configure_import,
+    _run_import,
+)
+
+
 # ----------------------------------------------------------------------------- extract
 
 
