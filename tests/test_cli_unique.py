@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 from conftest import PREDICT_44
 
+import parashock as ps
 from parashock.cli import main
 from parashock.data import SHIPPED_FUNCTIONS, shipped_functions_path
 from parashock.functions import read_functions
@@ -132,8 +133,12 @@ def test_leave_one_out_on_the_command_line(small, tmp_path, capsys):
         )
         == 0
     )
-    assert "leave-one-test-out" in capsys.readouterr().out
+    # grouped by conditions by default; --loo-by record leaves one record out
+    assert "leave-one-condition-out" in capsys.readouterr().out
     assert len(pd.read_csv(report)) == len(SUBSET)
+    arguments = ["validate", str(small), "--loo", "mean", "--loo-by", "record"]
+    assert main([*arguments, "--mode", "continuity", "--out", str(report)]) == 0
+    assert "leave-one-test-out" in capsys.readouterr().out
 
 
 def test_validate_reports_the_classic_methods_beside_the_model(small, tmp_path, capsys):
@@ -183,7 +188,9 @@ def test_shipped_tables_regenerate(mode, tmp_path):
 
     shipped = read_functions(SHIPPED_FUNCTIONS[mode])
     target = tmp_path / SHIPPED_FUNCTIONS[mode].name
-    assert regenerate([str(DATASET), "--out", str(tmp_path), "--mode", mode]) == 0
+    # the pair only: its interval data (30 more fits) are checked on one fold below
+    args = [str(DATASET), "--out", str(tmp_path), "--mode", mode, "--no-intervals"]
+    assert regenerate(args) == 0
     again = read_functions(target)
     # the fit is deterministic; across platforms the optimiser's path may differ in
     # the last digits only
@@ -193,3 +200,20 @@ def test_shipped_tables_regenerate(mode, tmp_path):
     )
     for key in ("method", "mode", "tests"):
         assert again.metadata[key] == shipped.metadata[key]
+    # the stored fold of the first condition group (3 repeats of a 3 ft test) is the
+    # fit derived without that group
+    from parashock.averaging import derive
+    from parashock.extraction import extract
+    from parashock.intervals import Calibration
+    from parashock.options import ModelOptions
+
+    calibration = Calibration.from_table(shipped)
+    records = ps.read_dataset(DATASET).records
+    others = [extract(r) for r, g in zip(records, calibration.fold_of, strict=True) if g]
+    fold = derive(others, "fit", mode=mode, options=ModelOptions(mode=mode)).functions
+    np.testing.assert_allclose(
+        fold.area_ratio, calibration.folds[0].area_ratio, rtol=1e-6, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        fold.inflow_ratio, calibration.folds[0].inflow_ratio, rtol=1e-6, atol=1e-9
+    )

@@ -446,6 +446,7 @@ def derive(
     max_iterations: int = 40,
     steps_per_interval: int = 2,
     progress: bool = False,
+    bands: bool = True,
 ) -> DerivedFunctions:
     """Derive one pair of area and inflow functions from many tests (Section V).
 
@@ -475,6 +476,12 @@ def derive(
         ``fit``: batch-solver steps per table interval while fitting.
     progress : bool, optional
         Progress bars.
+    bands : bool, optional
+        ``mean`` and ``median``: add the pair's 90 % band from a bootstrap over the
+        groups of test conditions (:func:`_group_bootstrap`), as the columns
+        ``area_ratio_low``, ``area_ratio_high``, ``inflow_ratio_low`` and
+        ``inflow_ratio_high``. ``select`` and ``fit`` give none: each resample would
+        be a full derivation (a fit takes ~25 s; 200 of them, 80 min).
 
     Returns
     -------
@@ -501,6 +508,10 @@ def derive(
     tests = [e.test_id for e in extractions]
     area, inflow = _stack(extractions, grid)
     extra = _spread(area, inflow)
+    band = None
+    if method in BAND_METHODS and bands and len(extractions) > 1:
+        band = _group_bootstrap(area, inflow, [e.record for e in extractions], method)
+        extra = pd.concat([extra, band[0]], axis=1)
     settings = {
         "intervals": intervals,
         "smoothness": smoothness,
@@ -527,8 +538,61 @@ def derive(
     }
     if method == "select":
         metadata["selected"] = details["selected"]
+    if band is not None:
+        metadata["bands"] = band[1]
     pair = _pair(grid, pair_area, pair_inflow, extra, metadata)
     return DerivedFunctions(pair, method, mode, tests, details)
+
+
+BAND_METHODS = ("mean", "median")
+"""Methods whose pair gets a bootstrap band (a resample costs a mean or a median)."""
+
+BAND_LEVEL = 0.9
+BAND_RESAMPLES = 400
+BAND_SEED = 2026
+
+
+def _group_bootstrap(area, inflow, records, method):
+    """The pair's pointwise band from resampling whole groups of test conditions.
+
+    Each of :data:`BAND_RESAMPLES` resamples draws as many condition groups as
+    there are, with replacement (repeats of a test stay together, as in the
+    grouped leave-out), and takes the mean or median of their tests; the band is
+    the central :data:`BAND_LEVEL` of the resampled pairs at each T.
+
+    Returns
+    -------
+    tuple
+        ``(columns, description)``.
+    """
+    from parashock.intervals import condition_groups
+
+    groups = condition_groups(records)
+    count = int(groups.max()) + 1
+    members = [np.flatnonzero(groups == k) for k in range(count)]
+    statistic = np.mean if method == "mean" else np.median
+    rng = np.random.default_rng(BAND_SEED)
+    draws = rng.integers(0, count, size=(BAND_RESAMPLES, count))
+    rep_area = np.empty((BAND_RESAMPLES, area.shape[1]))
+    rep_inflow = np.empty_like(rep_area)
+    for b, row in enumerate(draws):
+        chosen = np.concatenate([members[k] for k in row])
+        rep_area[b] = statistic(area[chosen], axis=0)
+        rep_inflow[b] = statistic(inflow[chosen], axis=0)
+    tail = 100 * (1 - BAND_LEVEL) / 2
+    columns = pd.DataFrame(
+        {
+            "area_ratio_low": np.percentile(rep_area, tail, axis=0),
+            "area_ratio_high": np.percentile(rep_area, 100 - tail, axis=0),
+            "inflow_ratio_low": np.percentile(rep_inflow, tail, axis=0),
+            "inflow_ratio_high": np.percentile(rep_inflow, 100 - tail, axis=0),
+        }
+    )
+    description = (
+        f"{BAND_LEVEL:.0%} bootstrap band over {count} condition groups "
+        f"({BAND_RESAMPLES} resamples, seed {BAND_SEED})"
+    )
+    return columns, description
 
 
 def _derive_mean(tests, area, inflow, grid, records, options, settings):

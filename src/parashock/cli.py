@@ -617,8 +617,44 @@ def _configure_derive(p):
     )
     p.add_argument("--out", required=True, help="function table to write (.csv or .h5)")
     p.add_argument("--figure", help="also draw the functions with the tests' spread (PNG)")
+    p.add_argument(
+        "--intervals",
+        action="store_true",
+        help="also store what predict needs for a prediction interval: the pair "
+        "derived without each group of test conditions and every test's "
+        "out-of-sample residual (CV+; one derivation per group)",
+    )
+    _add_loo_by(p)
     _add_extraction_options(p)
     _add_model_options(p)
+
+
+def _add_loo_by(p):
+    p.add_argument(
+        "--loo-by",
+        choices=("condition", "record"),
+        default="condition",
+        help="what a leave-out fold leaves out: every test of the same conditions "
+        "(D0, W, v_s, altitude within 1 %%, or the header key group; default) or one "
+        "record",
+    )
+
+
+def _add_level(p):
+    p.add_argument(
+        "--level",
+        type=float,
+        default=0.9,
+        help="level of the prediction intervals, in (0, 1) (default 0.9)",
+    )
+
+
+def _checked_level(args) -> float:
+    if not 0 < args.level < 1:
+        raise UsageError(
+            f"option --level: expected a number in (0, 1), found {args.level:g}"
+        )
+    return args.level
 
 
 def _run_derive(args) -> int:
@@ -634,13 +670,24 @@ def _run_derive(args) -> int:
     derived = derive(
         extractions, args.method, mode=options.mode, options=options, progress=True
     )
-    outputs = {args.out: lambda p: write_functions(derived.functions, p)}
+    functions = derived.functions
+    if args.intervals:
+        from parashock.intervals import calibrate
+
+        calibration = calibrate(
+            extractions,
+            args.method,
+            mode=options.mode,
+            by=args.loo_by,
+            options=options,
+            progress=True,
+        )
+        functions = calibration.attach(functions)
+    outputs = {args.out: lambda p: write_functions(functions, p)}
     if args.figure:
         from parashock.plots.validation_plots import plot_unique_functions
 
-        outputs[args.figure] = lambda p: plot_unique_functions(
-            derived.functions, extractions, p
-        )
+        outputs[args.figure] = lambda p: plot_unique_functions(functions, extractions, p)
     commit_outputs(outputs)  # the table and its figure together, or neither
     line = f"derived {args.method} functions from {len(extractions)} tests into {args.out}"
     if args.method == "select":
@@ -649,6 +696,11 @@ def _run_derive(args) -> int:
         d = derived.details
         line += f" (misfit {d['cost_start']:.4g} -> {d['cost_end']:.4g})"
     print(line)
+    if args.intervals:
+        print(
+            f"with CV+ interval data: {calibration.groups} folds by {args.loo_by}, "
+            f"{options.mode} mode"
+        )
     _print_skipped(list(dataset.skipped) + skipped)
     return 0
 
@@ -684,9 +736,11 @@ def _configure_validate(p):
         "--loo",
         choices=METHODS,
         metavar="METHOD",
-        help="leave-one-test-out: predict each record with the METHOD functions "
-        "derived from all the other records (instead of --functions)",
+        help="leave-out validation: predict each record with the METHOD functions "
+        "derived without it (and its repeats, see --loo-by; instead of --functions)",
     )
+    _add_loo_by(p)
+    _add_level(p)
     p.add_argument(
         "--figures",
         metavar="DIR",
@@ -733,6 +787,8 @@ def _run_validate(args) -> int:
             options=options,
             progress=True,
             baselines=baselines,
+            by=args.loo_by,
+            level=_checked_level(args),
         )
         functions = None
     else:
@@ -752,6 +808,7 @@ def _run_validate(args) -> int:
             label=", ".join(sorted(names)),
             baselines=baselines,
         )
+        _table_intervals(report, functions, tables, tests, options, _checked_level(args))
     frame = report.to_frame(args.units, primary=modes[0])
     frame["note"] = ""
     if skipped:
@@ -774,6 +831,27 @@ def _run_validate(args) -> int:
     print(report.table1(args.units))
     _print_skipped(skipped)
     return 0
+
+
+def _table_intervals(report, functions, tables, tests, options, level) -> None:
+    """Intervals from the calibrations the tables carry, for the modes they are of."""
+    from parashock.intervals import Calibration
+    from parashock.validation import add_intervals
+
+    calibrations = {}
+    for mode, pair in functions.items():
+        calibration = Calibration.from_table(pair, source=str(tables[mode]))
+        if calibration is None:
+            continue
+        if calibration.mode != mode:
+            print(
+                f"no {mode} intervals: the residuals in {tables[mode]} are of the "
+                f"{calibration.mode} mode"
+            )
+            continue
+        calibrations[mode] = calibration
+    if calibrations:
+        add_intervals(report, calibrations, tests, options, level)
 
 
 def _validation_figures(args, dataset, report, functions):
@@ -868,6 +946,7 @@ def _configure_predict(p):
         "lines, which smooth the force steps at T_0 and t_f (needs "
         "--parachute-weight; t_f from continuity)",
     )
+    _add_level(p)
     _add_baseline_options(p)
     _add_units(p)
     _add_model_options(p)
@@ -914,6 +993,8 @@ def _run_predict(args) -> int:
     table = _functions_path(args)
     _check_outputs([args.out, args.plot], [table])
     functions = read_functions(table)
+    level = _checked_level(args)
+    calibration = _calibration_for(functions, table, options.mode)
     imposed = "measured" if conditions.filling_time is not None else None
     if imposed and options.mode == "continuity":
         raise UsageError("option --filling-time: continuity mode computes t_f itself")
@@ -938,6 +1019,21 @@ def _run_predict(args) -> int:
         "functions": str(table),
         "baselines": _baseline_summary(conditions, args, q),
     }
+    interval, why_not = _prediction_interval(
+        calibration, conditions, options, level, imposed, args
+    )
+    if interval is not None:
+        for key in ("max_force", "peak_time", "filling_time"):
+            low, high = interval[key]
+            kind = "force" if key == "max_force" else "time"
+            summary[f"{key}_interval"] = {
+                "low": float(from_si(low, u[kind], kind)),
+                "high": float(from_si(high, u[kind], kind)),
+                "level": level,
+                "unit": u[kind],
+            }
+    else:
+        summary["interval"] = why_not
     outputs = {}
     if args.out:
         history = format_history(result, args.units, {"functions": str(table)})
@@ -945,14 +1041,22 @@ def _run_predict(args) -> int:
     if args.plot:
         from parashock.plots.forward_plots import plot_history
 
-        outputs[args.plot] = lambda p: plot_history(result, p, units=args.units)
+        band = _history_band(functions, conditions, options, imposed, args.lines)
+        outputs[args.plot] = lambda p: plot_history(result, p, units=args.units, band=band)
     commit_outputs(outputs)  # the history and its figure together, or neither
     if args.json:
         print(json.dumps(summary))
     else:
         for key in ("max_force", "peak_time", "filling_time", "velocity_at_fill"):
             item = summary[key]
-            print(f"{key:22s} {item['value']:.6g} {item['unit']}")
+            line = f"{key:22s} {item['value']:.6g} {item['unit']}"
+            if f"{key}_interval" in summary:
+                i = summary[f"{key}_interval"]
+                bounds = f"{i['low']:.4g}-{i['high']:.4g} {i['unit']}"
+                line += f" ({i['level'] * 100:g} % interval {bounds})"
+            print(line)
+        if interval is None:
+            print(f"{'interval':22s} none: {why_not}")
         print(f"{'opening_force_factor':22s} {result.opening_force_factor:.4f}")
         print(f"{'mode':22s} {options.mode} (t_f {summary['filling_time_source']})")
         print("classic estimates:")
@@ -966,6 +1070,58 @@ def _run_predict(args) -> int:
                 f"t_f = {tf['value']:.4g} {tf['unit']} from {item['filling_time_source']})"
             )
     return 0
+
+
+def _calibration_for(functions, table, mode):
+    """The table's CV+ calibration, checked to be of ``mode``; None without one."""
+    from parashock.intervals import Calibration
+
+    calibration = Calibration.from_table(functions, source=str(table))
+    if calibration is not None and calibration.mode != mode:
+        raise UsageError(
+            f"'{table}': its interval residuals are of the {calibration.mode} mode, "
+            f"not {mode} (give --mode {calibration.mode}, or a table derived with "
+            f"--intervals --mode {mode})"
+        )
+    return calibration
+
+
+def _prediction_interval(calibration, conditions, options, level, imposed, args):
+    """``(intervals, None)``, or ``(None, why there is none)``."""
+    if calibration is None:
+        return None, (
+            "the function table carries no out-of-sample residuals (derive it with "
+            "--intervals)"
+        )
+    if imposed or args.lines:
+        return None, (
+            "the residuals are of the single-body model with t_f from continuity, "
+            "not of this prediction"
+        )
+    bounds = calibration.intervals([conditions], level, options)
+    return {key: (float(lo[0]), float(hi[0])) for key, (lo, hi) in bounds.items()}, None
+
+
+def _history_band(functions, conditions, options, imposed, lines):
+    """Force histories at the edges of the pair's band, or None without a band.
+
+    The four pairs of band edges (a_low or a_high with phi_low or phi_high) are
+    solved; their envelope shows how far the band of the functions moves the
+    history. It is not an interval of the force.
+    """
+    from parashock.forward.reference import solve
+    from parashock.functions import InputFunctions
+
+    extra = functions.extra
+    names = ("area_ratio_low", "area_ratio_high", "inflow_ratio_low", "inflow_ratio_high")
+    if lines or not all(n in extra for n in names):
+        return None
+    runs = []
+    for a in ("area_ratio_low", "area_ratio_high"):
+        for phi in ("inflow_ratio_low", "inflow_ratio_high"):
+            pair = InputFunctions(functions.T, extra[a].to_numpy(), extra[phi].to_numpy())
+            runs.append(solve(pair, conditions, options, filling_time=imposed).history)
+    return runs
 
 
 def _solve_with_lines(functions, conditions, options, imposed):
@@ -1137,6 +1293,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # pragma: no cover
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of the output went away (| head): no traceback
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -22,7 +22,14 @@ from parashock.functions import InputFunctions
 from parashock.options import MODES, ModelOptions
 from parashock.units import from_si
 
-__all__ = ["ValidationReport", "validate", "leave_one_out", "history_nrmse", "summary"]
+__all__ = [
+    "ValidationReport",
+    "validate",
+    "leave_one_out",
+    "add_intervals",
+    "history_nrmse",
+    "summary",
+]
 
 
 def history_nrmse(record, t_pred, f_pred) -> float:
@@ -124,6 +131,11 @@ class ValidationReport:
                 f"{mode}:max_force_predicted", "force"
             )
             out[f"{prefix}deviation [%]"] = t[f"{mode}:deviation"]
+            for bound in ("low", "high"):
+                if f"{mode}:max_force_{bound}" in t:
+                    out[f"{prefix}max_force_{bound} [{u['force']}]"] = q(
+                        f"{mode}:max_force_{bound}", "force"
+                    )
             if i == 0:
                 out[f"filling_time_measured [{u['time']}]"] = t["filling_time_measured"]
             out[f"{prefix}filling_time_predicted [{u['time']}]"] = t[
@@ -190,6 +202,13 @@ class ValidationReport:
                 f"{r['worst_deviation']:+.1f} % ({r['worst_test']}), within +-20 %: "
                 f"{int(r['within_20'])} of {int(r['tests'])}, failed: {int(r['failed'])}"
             )
+            if "coverage" in r and np.isfinite(r["coverage"]):
+                level = self.details.get("intervals", {}).get("level", float("nan"))
+                lines.append(
+                    f"{'':>14s}{level:.0%} intervals: {r['coverage']:.0%} of "
+                    f"{int(r['intervals'])} tests inside, median half-width "
+                    f"{r['median_half_width']:.1f} %"
+                )
         return "\n".join(lines)
 
 
@@ -233,7 +252,27 @@ def summary(table: pd.DataFrame, modes: Sequence[str]) -> pd.DataFrame:
                 within_20=int(np.sum(np.abs(dev[ok]) <= 20)),
                 tests=int(ok.sum()),
             )
+        if f"{mode}:max_force_low" in table:
+            rows[mode].update(_coverage(table, mode, measured))
     return pd.DataFrame(rows).T
+
+
+def _coverage(table, mode, measured) -> dict:
+    """Share of measured peaks inside their interval; median relative half-width."""
+    low = table[f"{mode}:max_force_low"].to_numpy(dtype=float)
+    high = table[f"{mode}:max_force_high"].to_numpy(dtype=float)
+    centre = table[f"{mode}:max_force_predicted"].to_numpy(dtype=float)
+    force = table["max_force_measured"].to_numpy(dtype=float)
+    ok = measured & np.isfinite(low) & np.isfinite(high)
+    if not ok.any():
+        return {"coverage": np.nan, "median_half_width": np.nan, "intervals": 0}
+    inside = (force[ok] >= low[ok]) & (force[ok] <= high[ok])
+    half = 100 * (high[ok] - low[ok]) / (2 * centre[ok])
+    return {
+        "coverage": float(np.mean(inside)),
+        "median_half_width": float(np.median(half)),
+        "intervals": int(ok.sum()),
+    }
 
 
 def _optional(values) -> np.ndarray:
@@ -367,13 +406,26 @@ def leave_one_out(
     options: ModelOptions | None = None,
     progress: bool = False,
     baselines: bool | dict = False,
+    by: str = "condition",
+    level: float = 0.9,
     **derive_options,
 ) -> ValidationReport:
-    """Leave-one-test-out validation: each test predicted by a pair derived without it.
+    """Leave-one-out validation: each test predicted by a pair derived without it.
 
-    For ``select`` and ``fit`` the pair is derived in each validation mode (their
-    derivation runs the forward solver in that mode); ``mean`` and ``median`` derive
-    one pair per test for both modes.
+    By default a fold leaves out every test of the same conditions together (the
+    repeats A, B, C... of a test, :func:`parashock.intervals.condition_groups`), so
+    that no repeat of a test is in the set its pair is derived from; ``by="record"``
+    leaves out one record at a time. For ``select`` and ``fit`` the pair is derived
+    in each validation mode (their derivation runs the forward solver in that
+    mode); ``mean`` and ``median`` derive one pair per fold for both modes.
+
+    With at least :data:`~parashock.intervals.MIN_GROUPS` groups, every test also
+    gets a CV+ prediction interval at ``level`` from the residuals of the other
+    groups only (columns ``<mode>:max_force_low`` and
+    ``<mode>:max_force_high``; :func:`parashock.intervals.cv_plus_bounds`): each
+    other test j contributes ``ln F[-k(j)](x_i) -+ |ln(F_j / F[-k(j)](x_j))|``. The
+    summary gives the share of tests inside their interval and the median
+    relative half-width.
 
     Parameters
     ----------
@@ -386,10 +438,14 @@ def leave_one_out(
     options : ModelOptions, optional
         Model options.
     progress : bool, optional
-        Show a progress bar over the tests.
+        Show a progress bar over the folds.
     baselines : bool or dict, optional
         Also the classic methods' estimates (see :func:`validate`); they fit
         nothing, so they need no leaving out.
+    by : {"condition", "record"}, optional
+        What a fold leaves out.
+    level : float, optional
+        Level of the intervals (default 0.9).
     **derive_options
         Passed to :func:`~parashock.averaging.derive` (``fit`` settings...).
 
@@ -397,23 +453,66 @@ def leave_one_out(
     -------
     ValidationReport
     """
-    from parashock.averaging import derive
+    from parashock.intervals import MIN_GROUPS, check_level, fold_groups, group_folds
 
+    check_level(level)
     options = options or ModelOptions()
     extractions = list(extractions)
     tests = [e.record for e in extractions]
+    groups = fold_groups(tests, by, minimum=2)
     per_mode_modes = modes if method in ("select", "fit") else (modes[0],)
-    folds = range(len(extractions))
-    if progress:
-        from tqdm.auto import tqdm
+    folds = {
+        mode: group_folds(
+            extractions,
+            method,
+            groups,
+            mode=mode,
+            options=options,
+            progress=progress,
+            **derive_options,
+        )
+        for mode in per_mode_modes
+    }
+    by_mode = {m: folds[m] if m in folds else folds[per_mode_modes[0]] for m in modes}
+    per_test = {m: [by_mode[m][g] for g in groups] for m in modes}
+    what = "condition" if by == "condition" else "test"
+    label = f"{method}, leave-one-{what}-out"
+    report = _report(tests, per_test, options, None, label, baselines)
+    count = int(groups.max()) + 1
+    if count >= MIN_GROUPS:  # fewer: too few residuals to calibrate from
+        for mode in modes:
+            _add_loo_intervals(report, tests, by_mode[mode], groups, mode, options, level)
+        report.details["intervals"] = {"level": level, "by": by, "groups": count}
+    return report
 
-        folds = tqdm(folds, desc=f"leave-one-out {method}", unit="test")
-    pairs: dict[str, list] = {m: [] for m in per_mode_modes}
-    for k in folds:
-        others = extractions[:k] + extractions[k + 1 :]
-        for mode in per_mode_modes:
-            derived = derive(others, method, mode=mode, options=options, **derive_options)
-            pairs[mode].append(derived.functions)
-    by_mode = {m: pairs[m] if m in pairs else pairs[per_mode_modes[0]] for m in modes}
-    label = f"{method}, leave-one-test-out"
-    return _report(tests, by_mode, options, None, label, baselines)
+
+def _add_loo_intervals(report, tests, pairs, groups, mode, options, level) -> None:
+    """Each test's CV+ interval from the other groups' folds and residuals."""
+    from parashock.intervals import _predict, cv_plus_bounds
+
+    conditions = [t.conditions.replace(filling_time=None) for t in tests]
+    predicted = _predict(pairs, conditions, mode, options)["max_force"]  # (K, n)
+    measured = report.table["max_force_measured"].to_numpy(dtype=float)
+    rows = np.arange(len(tests))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_predicted = np.log(predicted)
+        residuals = np.abs(np.log(measured) - log_predicted[groups, rows])
+    low = np.full(len(tests), np.nan)
+    high = np.full(len(tests), np.nan)
+    for i in rows:
+        others = groups != groups[i]
+        centres = log_predicted[groups[others], i][:, None]
+        lo, hi = cv_plus_bounds(centres, residuals[others], level)
+        low[i], high[i] = np.exp(lo[0]), np.exp(hi[0])
+    report.table[f"{mode}:max_force_low"] = low
+    report.table[f"{mode}:max_force_high"] = high
+
+
+def add_intervals(report, calibrations: dict, tests, options, level: float) -> None:
+    """Intervals of every test from the calibrations a table carries (per mode)."""
+    conditions = [t.conditions.replace(filling_time=None) for t in tests]
+    for mode, calibration in calibrations.items():
+        bounds = calibration.intervals(conditions, level, options)["max_force"]
+        report.table[f"{mode}:max_force_low"] = bounds[0]
+        report.table[f"{mode}:max_force_high"] = bounds[1]
+    report.details["intervals"] = {"level": level, "by": "table"}

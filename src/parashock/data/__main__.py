@@ -2,8 +2,11 @@
 
     python -m parashock.data [DATASET] [--out DIR]
 
-Runs ``parashock derive DATASET --method fit --mode MODE`` for each forward mode and
-writes the tables into DIR (default: this package's data folder).
+Runs ``parashock derive DATASET --method fit --mode MODE --intervals`` for each
+forward mode and writes the tables into DIR (default: this package's data folder).
+The interval data (the pair derived without each of the 30 groups of test
+conditions) take one fit per group, about 15 minutes a mode on one core;
+``--no-intervals`` leaves them out.
 """
 
 from __future__ import annotations
@@ -28,6 +31,11 @@ def main(argv=None) -> int:
         default=None,
         help="regenerate only this mode's table",
     )
+    parser.add_argument(
+        "--no-intervals",
+        action="store_true",
+        help="the pair only, without the CV+ interval data",
+    )
     args = parser.parse_args(argv)
     for mode, path in SHIPPED_FUNCTIONS.items():
         if args.mode is not None and mode != args.mode:
@@ -43,6 +51,7 @@ def main(argv=None) -> int:
                 mode,
                 "--out",
                 str(target),
+                *([] if args.no_intervals else ["--intervals"]),
             ]
         )
         if status:

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from parashock.plots._common import finish, plt, scaled, unit_of
 
 __all__ = ["plot_history", "plot_force_comparison"]
 
 
-def plot_history(result, path=None, units: str = "imperial", title: str | None = None):
+def plot_history(
+    result, path=None, units: str = "imperial", title: str | None = None, band=None
+):
     """Force, velocity and projected area against time (one forward solution).
 
     The force of the single-body model steps down at t_f (dotted line): the
@@ -28,6 +32,9 @@ def plot_history(result, path=None, units: str = "imperial", title: str | None =
         Units of the axes.
     title : str, optional
         Figure title.
+    band : list of pandas.DataFrame, optional
+        Histories solved with the edges of the functions' band; their envelope is
+        shaded (how far the band moves the history, not an interval of the force).
 
     Returns
     -------
@@ -36,6 +43,19 @@ def plot_history(result, path=None, units: str = "imperial", title: str | None =
     h = result.history
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 8.0), sharex=True)
     t = h["t"].to_numpy()
+    if band:
+        end = max(float(b["t"].iloc[-1]) for b in band)
+        grid = np.linspace(0.0, end, 600)
+        curves = np.array([np.interp(grid, b["t"], b["force"], right=np.nan) for b in band])
+        axes[0].fill_between(
+            grid,
+            scaled(np.nanmin(curves, axis=0), "force", units),
+            scaled(np.nanmax(curves, axis=0), "force", units),
+            color="tab:blue",
+            alpha=0.25,
+            label="with the functions' band edges",
+        )
+        axes[0].legend(loc="best", fontsize=8)
     axes[0].plot(t, scaled(h["force"].to_numpy(), "force", units), "k-")
     axes[0].axvline(result.filling_time, color="0.5", ls=":", lw=1)
     axes[0].set_ylabel(f"force [{unit_of('force', units)}]")

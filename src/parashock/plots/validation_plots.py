@@ -17,7 +17,8 @@ def plot_unique_functions(functions, extractions=None, path=None, title=None):
     ----------
     functions : InputFunctions
         A derived pair; its ``*_min``/``*_max`` and ``*_std`` columns, when present,
-        draw the spread of the tests.
+        draw the spread of the tests, its ``*_low``/``*_high`` columns the band of
+        the pair itself (a bootstrap over the tests' groups).
     extractions : sequence of ExtractionResult, optional
         The tests' own pairs, drawn as thin lines.
     path : str or pathlib.Path, optional
@@ -56,6 +57,17 @@ def plot_unique_functions(functions, extractions=None, path=None, title=None):
                 color="0.6",
                 alpha=0.5,
                 label="+-1 std of the tests",
+            )
+        if f"{name}_low" in extra:
+            ax.fill_between(
+                T,
+                extra[f"{name}_low"],
+                extra[f"{name}_high"],
+                color="tab:blue",
+                alpha=0.6,
+                label="band of the derived pair ("
+                + functions.metadata.get("bands", "bootstrap").split(" over")[0]
+                + ")",
             )
         ax.plot(
             T,
