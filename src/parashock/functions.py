@@ -337,13 +337,9 @@ def read_functions(path) -> InputFunctions:
     path = Path(path)
     if path.suffix.lower() in {".h5", ".hdf5"}:
         return _read_functions_h5(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FileFormatError("file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"cannot read as text ({exc})", source=str(path)) from None
-    return parse_functions(text, source=str(path))
+    from parashock.io.csvtext import read_text
+
+    return parse_functions(read_text(path), source=str(path))
 
 
 def write_functions(functions: InputFunctions, path) -> Path:

@@ -86,13 +86,10 @@ def read_test_sheet(path) -> tuple[dict[str, str], dict[str, int]]:
     tuple
         ``(fields, lines)``: key -> text, key -> line in the file.
     """
+    from parashock.io.csvtext import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FileFormatError("file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"cannot read ({exc})", source=str(path)) from None
+    text = read_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -565,12 +562,10 @@ def read_manifest(path) -> list[dict]:
     """
     import csv
 
+    from parashock.io.csvtext import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise FileFormatError("file not found", source=str(path)) from None
-    rows = list(csv.DictReader(text.splitlines()))
+    rows = list(csv.DictReader(read_text(path).splitlines()))
     if not rows or "log" not in rows[0] and "force" not in rows[0]:
         raise FileFormatError(
             "expected a CSV with a 'log' column (and 'film', 'conditions'), found "
