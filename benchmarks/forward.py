@@ -3,8 +3,11 @@
 10,000 cases spread over the paper's range (D0 3-100 ft, W 0.5-5400 lbf, v_s 50-360
 ft/s, canopy loadings 0.05-1 lbf/ft^2, altitudes 0-10,000 ft) are solved by the
 batch solver; a random sample of them is solved case by case by the reference
-solver (solve_ivp, DOP853, rtol 1e-10) in the same process. Prints cases per second
-of each, their ratio, and the agreement of F_max, peak time and t_f on the sample.
+solver (solve_ivp, DOP853) in the same process, twice: at rtol 1e-10 (the tight
+reference the batch solver's accuracy is measured against) and at the loosest
+rtol of 1e-3 ... 1e-9 whose F_max error against that tight reference is no larger
+than the batch solver's (the fair baseline: a loop that is only as accurate as
+the batch). Prints cases per second of each, both ratios, and the agreements.
 
     python benchmarks/forward.py [--cases 10000] [--sample 40] [--mode prescribed_area]
 """
@@ -77,6 +80,19 @@ def main(argv=None) -> None:
     reference_time = time.perf_counter() - start
     batch_rate = args.cases / batch_time
     reference_rate = args.sample / reference_time
+    tight = np.array([r.max_force for r in reference])
+    batch_error = np.max(np.abs(batch.max_force[sample] - tight) / tight)
+    matched = None
+    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
+        start = time.perf_counter()
+        loose = [
+            solve(pair, all_cases[i], options, rtol=rtol, atol=rtol * 1e-2) for i in sample
+        ]
+        loose_time = time.perf_counter() - start
+        error = np.max(np.abs(np.array([r.max_force for r in loose]) - tight) / tight)
+        if error <= batch_error:
+            matched = (rtol, args.sample / loose_time, error)
+            break
 
     def rel(key, scale=None):
         ours = getattr(batch, key)[sample]
@@ -94,7 +110,14 @@ def main(argv=None) -> None:
         f"reference loop           {args.sample} cases in {reference_time:.2f} s: "
         f"{reference_rate:,.2f} cases/s"
     )
-    print(f"throughput ratio         {batch_rate / reference_rate:,.0f}x")
+    print(f"throughput ratio         {batch_rate / reference_rate:,.0f}x (tight reference)")
+    if matched is not None:
+        rtol, rate, error = matched
+        print(
+            f"matched-accuracy loop    rtol {rtol:g}: {rate:,.2f} cases/s, F_max error "
+            f"{error:.1e} <= the batch's {batch_error:.1e}"
+        )
+        print(f"throughput ratio         {batch_rate / rate:,.0f}x (matched accuracy)")
     print(
         f"max rel. difference      F_max {rel('max_force'):.1e}, t_f "
         f"{rel('filling_time'):.1e}, peak time {rel('peak_time', tf_ref):.1e} (of t_f)"

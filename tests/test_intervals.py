@@ -145,6 +145,15 @@ def test_grouped_leave_out_coverage_of_the_mean_pair(shipped):
     assert report.label == "mean, leave-one-condition-out"
 
 
+def test_folds_on_two_dask_workers_are_the_folds_in_process(shipped):
+    groups = condition_groups(shipped[0])
+    here = group_folds(shipped[1], "median", groups, mode="continuity")
+    there = group_folds(shipped[1], "median", groups, mode="continuity", workers=2)
+    for a, b in zip(here, there, strict=True):
+        np.testing.assert_array_equal(a.area_ratio, b.area_ratio)
+        np.testing.assert_array_equal(a.inflow_ratio, b.inflow_ratio)
+
+
 @pytest.mark.parametrize("mode", ["prescribed_area", "continuity"])
 def test_shipped_fit_tables_carry_calibrated_intervals(shipped, mode):
     # the shipped fit tables carry the pair derived without each condition group;

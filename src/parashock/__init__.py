@@ -40,6 +40,7 @@ from parashock.io import (
 )
 from parashock.options import ModelOptions
 from parashock.physics.geometry import CanopyGeometry
+from parashock.sweeps import read_spec, sweep
 from parashock.validation import ValidationReport, leave_one_out, validate
 
 __all__ = [
@@ -72,6 +73,8 @@ __all__ = [
     "read_record",
     "solve",
     "solve_batch",
+    "sweep",
+    "read_spec",
     "validate",
     "write_dataset",
     "write_functions",

@@ -625,6 +625,7 @@ def _configure_derive(p):
         "out-of-sample residual (CV+; one derivation per group)",
     )
     _add_loo_by(p)
+    _add_engine(p)
     _add_extraction_options(p)
     _add_model_options(p)
 
@@ -637,6 +638,21 @@ def _add_loo_by(p):
         help="what a leave-out fold leaves out: every test of the same conditions "
         "(D0, W, v_s, altitude within 1 %%, or the header key group; default) or one "
         "record",
+    )
+
+
+def _add_engine(p):
+    group = p.add_argument_group("execution on Dask")
+    group.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="local Dask worker processes (default 1: in process, no cluster)",
+    )
+    group.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="submit to a running dask.distributed scheduler (tcp://host:8786)",
     )
 
 
@@ -681,6 +697,8 @@ def _run_derive(args) -> int:
             by=args.loo_by,
             options=options,
             progress=True,
+            workers=args.workers,
+            scheduler=args.scheduler,
         )
         functions = calibration.attach(functions)
     outputs = {args.out: lambda p: write_functions(functions, p)}
@@ -741,6 +759,7 @@ def _configure_validate(p):
     )
     _add_loo_by(p)
     _add_level(p)
+    _add_engine(p)
     p.add_argument(
         "--figures",
         metavar="DIR",
@@ -789,6 +808,8 @@ def _run_validate(args) -> int:
             baselines=baselines,
             by=args.loo_by,
             level=_checked_level(args),
+            workers=args.workers,
+            scheduler=args.scheduler,
         )
         functions = None
     else:
@@ -904,6 +925,120 @@ register(
     "check functions against every test with the forward solver (Table 1)",
     _configure_validate,
     _run_validate,
+)
+
+
+# ------------------------------------------------------------------------------- sweep
+
+
+def _configure_sweep(p):
+    p.add_argument(
+        "design",
+        nargs="?",
+        metavar="DESIGN.csv",
+        help="a test matrix: one case per row, any units per column",
+    )
+    p.add_argument(
+        "--monte-carlo",
+        metavar="SPEC.toml",
+        help="nominal design, distributions, case count, seed, sampling",
+    )
+    p.add_argument(
+        "--functions", help="function table (default: the shipped unique functions)"
+    )
+    _add_engine(p)
+    p.add_argument("--chunk", type=int, default=4096, help="cases per chunk (4096)")
+    p.add_argument("--out", required=True, help="RESULTS.parquet, .csv or .h5")
+    p.add_argument(
+        "--plot",
+        help="the F_max distribution and F_max against the most influential input (PNG)",
+    )
+    p.add_argument(
+        "--intervals",
+        action="store_true",
+        help="also each case's CV+ interval of F_max at --level (the table must "
+        "carry residuals; one solve per fold and case)",
+    )
+    _add_level(p)
+    _add_units(p)
+    _add_model_options(p)
+
+
+def _run_sweep(args) -> int:
+    from parashock.functions import read_functions
+    from parashock.sweeps import labelled, read_spec, sweep
+
+    if bool(args.design) == bool(args.monte_carlo):
+        raise UsageError("expected DESIGN.csv or --monte-carlo SPEC.toml (one of them)")
+    if args.workers < 1:
+        raise UsageError(f"option --workers: expected 1 or more, found {args.workers}")
+    if args.chunk < 1:
+        raise UsageError(f"option --chunk: expected 1 or more, found {args.chunk}")
+    table = _functions_path(args)
+    source = args.design or args.monte_carlo
+    _check_outputs([args.out, args.plot], [source, table])
+    options = _model_options(args)
+    functions = read_functions(table)
+    level = _checked_level(args) if args.intervals else None
+    if args.monte_carlo:
+        spec, cases = read_spec(args.monte_carlo), None
+    else:
+        from parashock.io import read_matrix
+
+        spec, cases = None, read_matrix(args.design)
+    _, summary = sweep(
+        functions,
+        cases,
+        spec=spec,
+        options=options,
+        out=args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        chunk=args.chunk,
+        level=level,
+        progress=True,
+        units=args.units,
+    )
+    if args.plot:
+        from parashock.io.atomic import commit_outputs
+        from parashock.plots.sweep_plots import plot_sweep
+
+        commit_outputs({args.plot: lambda p: plot_sweep(summary, p, units=args.units)})
+    _print_sweep(summary, args, labelled)
+    return 0
+
+
+def _print_sweep(summary, args, labelled) -> None:
+    from parashock.units import from_si, unit_table
+
+    unit = unit_table(args.units)["force"]
+    print(f"wrote {_count(summary.cases, 'case')} to {args.out} ({summary.failed} failed)")
+    if summary.percentiles:
+        text = ", ".join(
+            f"P{p:g} {from_si(v, unit, 'force'):.5g}"
+            for p, v in summary.percentiles.items()
+        )
+        print(f"F_max [{unit}]: {text}")
+    if summary.worst is not None:
+        worst = labelled(summary.worst.to_frame().T, args.units).iloc[0]
+        cells = ", ".join(
+            f"{k} {v:.5g}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in worst.items()
+            if k != "status"
+        )
+        print(f"worst case: {cells}")
+    if summary.influence:
+        ranked = sorted(summary.influence.items(), key=lambda kv: -abs(kv[1]))
+        print(
+            "rank correlation with F_max: " + ", ".join(f"{k} {v:+.2f}" for k, v in ranked)
+        )
+
+
+register(
+    "sweep",
+    "a design table or a Monte Carlo dispersion through the batch solver, on Dask",
+    _configure_sweep,
+    _run_sweep,
 )
 
 

@@ -153,22 +153,40 @@ def group_folds(
     mode: str,
     options=None,
     progress: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
     **derive_options,
 ) -> list[InputFunctions]:
-    """The pair derived without each group in turn (``method`` in ``mode``)."""
-    from parashock.averaging import derive
+    """The pair derived without each group in turn (``method`` in ``mode``).
 
-    folds = range(int(groups.max()) + 1)
+    The folds run in process, or on a Dask cluster (``workers`` local processes,
+    or ``scheduler``; :mod:`parashock.cluster`); the pairs are the same either way.
+    """
+    from functools import partial
+
+    from parashock.cluster import dask_client, run_all
+
+    count = int(groups.max()) + 1
+    task = partial(_fold, extractions, method, groups, mode, options, derive_options)
+    bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        folds = tqdm(folds, desc=f"folds ({method}, {mode})", unit="fold", leave=False)
-    pairs = []
-    for k in folds:
-        others = [e for e, g in zip(extractions, groups, strict=True) if g != k]
-        derived = derive(others, method, mode=mode, options=options, **derive_options)
-        pairs.append(derived.functions)
-    return pairs
+        bar = tqdm(total=count, desc=f"folds ({method}, {mode})", unit="fold", leave=False)
+    try:
+        with dask_client(workers, scheduler) as client:
+            return run_all(task, range(count), client, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _fold(extractions, method, groups, mode, options, derive_options, k) -> InputFunctions:
+    """The pair derived without group ``k``."""
+    from parashock.averaging import derive
+
+    others = [e for e, g in zip(extractions, groups, strict=True) if g != k]
+    return derive(others, method, mode=mode, options=options, **derive_options).functions
 
 
 def _predict(pairs, conditions, mode, options) -> dict[str, np.ndarray]:
@@ -324,6 +342,8 @@ def calibrate(
     tests=None,
     options=None,
     progress: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
     **derive_options,
 ) -> Calibration:
     """Fold pairs and out-of-sample residuals of ``method`` over the groups.
@@ -342,6 +362,8 @@ def calibrate(
         The tests predicted (default: the extracted records).
     options : ModelOptions, optional
     progress : bool, optional
+    workers, scheduler : optional
+        Run the folds on Dask (see :func:`group_folds`).
     **derive_options
         Passed to :func:`~parashock.averaging.derive`.
 
@@ -364,6 +386,8 @@ def calibrate(
         mode=mode,
         options=options,
         progress=progress,
+        workers=workers,
+        scheduler=scheduler,
         **derive_options,
     )
     conditions = [t.conditions.replace(filling_time=None) for t in tests]

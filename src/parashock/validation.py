@@ -408,6 +408,8 @@ def leave_one_out(
     baselines: bool | dict = False,
     by: str = "condition",
     level: float = 0.9,
+    workers: int | None = None,
+    scheduler: str | None = None,
     **derive_options,
 ) -> ValidationReport:
     """Leave-one-out validation: each test predicted by a pair derived without it.
@@ -446,6 +448,8 @@ def leave_one_out(
         What a fold leaves out.
     level : float, optional
         Level of the intervals (default 0.9).
+    workers, scheduler : optional
+        Run the folds on Dask (see :func:`parashock.intervals.group_folds`).
     **derive_options
         Passed to :func:`~parashock.averaging.derive` (``fit`` settings...).
 
@@ -469,6 +473,8 @@ def leave_one_out(
             mode=mode,
             options=options,
             progress=progress,
+            workers=workers,
+            scheduler=scheduler,
             **derive_options,
         )
         for mode in per_mode_modes

@@ -1,0 +1,78 @@
+"""The execution engine of long runs: in process, or on a Dask cluster.
+
+Sweeps, the folds of a leave-out validation and the folds of ``derive
+--intervals`` run their pieces in process by default; ``workers`` starts a local
+dask.distributed cluster of that many single-threaded processes, ``scheduler``
+submits to a running one by address. Dask is the optional extra
+``parashock[distributed]``.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+from parashock.exceptions import OptionsError
+
+__all__ = ["dask_client", "run_all"]
+
+
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None):
+    """A Dask client for ``workers`` local processes or ``scheduler``; None in process."""
+    if scheduler is None and (workers is None or workers <= 1):
+        yield None
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise OptionsError(
+            "--workers and --scheduler need Dask: pip install 'parashock[distributed]'"
+        ) from None
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise OptionsError(
+                f"--scheduler: cannot reach the Dask scheduler at {scheduler} ({exc})"
+            ) from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(
+        n_workers=int(workers),
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=50,
+    )
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def run_all(function, items, client=None, progress=None):
+    """``[function(item) for item in items]``, in process or on the client's cluster.
+
+    Results come back in the order of ``items``. ``progress`` is a tqdm bar (or
+    None) updated as pieces finish.
+    """
+    items = list(items)
+    if client is None:
+        out = []
+        for item in items:
+            out.append(function(item))
+            if progress is not None:
+                progress.update(1)
+        return out
+    from distributed import as_completed
+
+    futures = [client.submit(function, item, pure=False) for item in items]
+    for _ in as_completed(futures):
+        if progress is not None:
+            progress.update(1)
+    return [f.result() for f in futures]
