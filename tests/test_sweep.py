@@ -111,8 +111,8 @@ def test_outputs_hold_the_rows(in_process, tmp_path):
         if suffix == "parquet":
             pd.testing.assert_frame_equal(pd.read_parquet(path), rows)
         elif suffix == "csv":
-            back = pd.read_csv(path)
-            np.testing.assert_allclose(back["max_force"], rows["max_force"], rtol=1e-8)
+            back = pd.read_csv(path)  # 17 significant digits: the doubles themselves
+            np.testing.assert_array_equal(back["max_force"], rows["max_force"])
         else:
             with h5py.File(path) as h5:
                 np.testing.assert_array_equal(h5["sweep/max_force"][:], rows["max_force"])
@@ -243,7 +243,13 @@ def test_cli_sweep_prints_the_summary(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "P99.9" in printed and "worst case" in printed and "snatch_velocity" in printed
     frame = pd.read_parquet(out)
-    assert "max_force [lbf]" in frame and len(frame) == 200
+    assert "max_force" in frame and len(frame) == 200
+    import json
+
+    import pyarrow.parquet as pq
+
+    units = json.loads(pq.read_schema(out).metadata[b"parashock_units"])
+    assert units["max_force"] == "N" and units["snatch_velocity"] == "m/s"
     assert plot.stat().st_size > 10_000
     with pytest.raises(exc.OptionsError, match="chunk"):
         sweep(PAIR, spec=read_spec(spec), chunk=0)

@@ -38,12 +38,12 @@ def register(name: str, help_text: str, configure, run) -> None:
     _COMMANDS[name] = (help_text, configure, run)
 
 
-def _add_units(parser):
+def _add_units(parser, what="what is written"):
     parser.add_argument(
         "--units",
         choices=("imperial", "si"),
         default="imperial",
-        help="units of what is written (default imperial: ft, lbf, ft/s, s)",
+        help=f"units of {what} (default imperial: ft, lbf, ft/s, s)",
     )
 
 
@@ -948,7 +948,11 @@ def _configure_sweep(p):
     )
     _add_engine(p)
     p.add_argument("--chunk", type=int, default=4096, help="cases per chunk (4096)")
-    p.add_argument("--out", required=True, help="RESULTS.parquet, .csv or .h5")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="RESULTS.parquet, .csv or .h5 (SI values; --units sets the printed summary's)",
+    )
     p.add_argument(
         "--plot",
         help="the F_max distribution and F_max against the most influential input (PNG)",
@@ -960,7 +964,7 @@ def _configure_sweep(p):
         "carry residuals; one solve per fold and case)",
     )
     _add_level(p)
-    _add_units(p)
+    _add_units(p, "the printed summary (the file holds SI)")
     _add_model_options(p)
 
 
@@ -997,7 +1001,6 @@ def _run_sweep(args) -> int:
         chunk=args.chunk,
         level=level,
         progress=True,
-        units=args.units,
     )
     if args.plot:
         from parashock.io.atomic import commit_outputs

@@ -42,6 +42,7 @@ optional ``weights``).
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 import warnings
@@ -432,6 +433,14 @@ COLUMN_KINDS = {
 }
 
 
+def si_units(columns) -> dict[str, str]:
+    """The SI unit of each column of a sweep's rows (``""`` for plain numbers)."""
+    from parashock.units import unit_table
+
+    table = unit_table("si")
+    return {c: table[COLUMN_KINDS[c]] for c in columns if c in COLUMN_KINDS}
+
+
 def labelled(frame: pd.DataFrame, units: str | None) -> pd.DataFrame:
     """The rows in ``units`` (``"imperial"``/``"si"``), each name with its unit."""
     if units is None:
@@ -453,8 +462,7 @@ def labelled(frame: pd.DataFrame, units: str | None) -> pd.DataFrame:
 class _Writer:
     """Rows appended chunk by chunk to Parquet, CSV or HDF5."""
 
-    def __init__(self, path: Path, units: str | None = None):
-        self.units = units
+    def __init__(self, path: Path):
         self.path = path
         self.suffix = path.suffix.lower()
         self.parquet = None
@@ -462,18 +470,23 @@ class _Writer:
         self.rows = 0
 
     def write(self, frame: pd.DataFrame) -> None:
-        frame = labelled(frame, self.units)
         if self.suffix == ".parquet":
             import pyarrow as pa
             import pyarrow.parquet as pq
 
             table = pa.Table.from_pandas(frame, preserve_index=False)
             if self.parquet is None:
-                self.parquet = pq.ParquetWriter(self.path, table.schema)
-            self.parquet.write_table(table)
+                units = json.dumps(si_units(frame.columns))
+                schema = table.schema.with_metadata({"parashock_units": units})
+                self.parquet = pq.ParquetWriter(self.path, schema)
+            self.parquet.write_table(table.cast(self.parquet.schema))
         elif self.suffix == ".csv":
             frame.to_csv(
-                self.path, mode="a", header=self.rows == 0, index=False, float_format="%.9g"
+                self.path,
+                mode="a",
+                header=self.rows == 0,
+                index=False,
+                float_format="%.17g",
             )
         else:
             self._write_h5(frame)
@@ -485,21 +498,20 @@ class _Writer:
         if self.h5 is None:
             self.h5 = h5py.File(self.path, "w")
             group = self.h5.create_group("sweep")
-            for label in frame.columns:
-                name, _, unit = label.partition(" [")  # "ft/s" cannot be in a name
-                numeric = pd.api.types.is_numeric_dtype(frame[label])
+            units = si_units(frame.columns)
+            for name in frame.columns:
+                numeric = pd.api.types.is_numeric_dtype(frame[name])
                 kind = "f8" if numeric else h5py.string_dtype()
                 if name == "case":
                     kind = "i8"
                 data = group.create_dataset(name, shape=(0,), maxshape=(None,), dtype=kind)
-                data.attrs["unit"] = unit.rstrip("]")
+                data.attrs["unit"] = units.get(name, "")
         group = self.h5["sweep"]
-        for label in frame.columns:
-            name = label.partition(" [")[0]
+        for name in frame.columns:
             data = group[name]
             data.resize((self.rows + len(frame),))
-            numeric = pd.api.types.is_numeric_dtype(frame[label])
-            data[self.rows :] = frame[label].to_numpy(dtype=None if numeric else object)
+            numeric = pd.api.types.is_numeric_dtype(frame[name])
+            data[self.rows :] = frame[name].to_numpy(dtype=None if numeric else object)
 
     def close(self) -> None:
         if self.parquet is not None:
@@ -538,7 +550,6 @@ def sweep(
     chunk: int = DEFAULT_CHUNK,
     level: float | None = None,
     progress: bool = False,
-    units: str | None = None,
 ) -> tuple[pd.DataFrame | None, SweepSummary]:
     """Solve many cases in chunks, in process or on Dask; write or return the rows.
 
@@ -553,7 +564,11 @@ def sweep(
     options : ModelOptions, optional
     out : str or pathlib.Path, optional
         Write the rows there (``.parquet``, ``.csv`` or ``.h5``), chunk by chunk,
-        whole or not at all; without it the rows are returned.
+        whole or not at all; without it the rows are returned. The columns are
+        named as in the format (``max_force``, ``peak_time``...) and hold SI values
+        (N, s, m, kg/m^3, rad); Parquet files carry the units in their schema
+        metadata (``parashock_units``, JSON), HDF5 files as each dataset's
+        ``unit`` attribute.
     workers : int, optional
         Local Dask worker processes (default 1: in process, no cluster).
     scheduler : str, optional
@@ -564,9 +579,6 @@ def sweep(
         Also each case's CV+ interval of F_max at this level (the table must carry
         the residuals; it costs one solve per fold and case: 30 times the sweep).
     progress : bool, optional
-    units : {"imperial", "si"}, optional
-        Units of the file written, each column named with its unit (default: SI,
-        plain names).
 
     Returns
     -------
@@ -583,10 +595,10 @@ def sweep(
     job = _job(functions, cases, spec, options, level)
     n = len(job.inputs)
     with dask_client(workers, scheduler) as client:
-        return _run(job, n, chunk, client, progress, out, units)
+        return _run(job, n, chunk, client, progress, out)
 
 
-def _run(job, n, chunk, client, progress, out, units):
+def _run(job, n, chunk, client, progress, out):
     """Every chunk through the solver; the rows returned, or written chunk by chunk."""
     if out is None:
         table = pd.concat(list(_chunks(job, n, chunk, client, progress)), ignore_index=True)
@@ -599,7 +611,7 @@ def _run(job, n, chunk, client, progress, out, units):
     kept, forces, failed = [], [], [0]
 
     def write(tmp: Path) -> None:
-        writer = _Writer(tmp, units)
+        writer = _Writer(tmp)
         try:
             for rows in _chunks(job, n, chunk, client, progress):
                 writer.write(rows)
