@@ -203,11 +203,17 @@ class ValidationReport:
                 f"{int(r['within_20'])} of {int(r['tests'])}, failed: {int(r['failed'])}"
             )
             if "coverage" in r and np.isfinite(r["coverage"]):
-                level = self.details.get("intervals", {}).get("level", float("nan"))
+                about = self.details.get("intervals", {})
+                level = about.get("level", float("nan"))
+                where = (
+                    " (the table's residuals: in sample for the tests it was derived from)"
+                    if about.get("by") == "table"
+                    else ""
+                )
                 lines.append(
-                    f"{'':>14s}{level:.0%} intervals: {r['coverage']:.0%} of "
+                    f"{'':>14s}{level * 100:g} % intervals: {r['coverage'] * 100:.0f} % of "
                     f"{int(r['intervals'])} tests inside, median half-width "
-                    f"{r['median_half_width']:.1f} %"
+                    f"{r['median_half_width']:.1f} %{where}"
                 )
         return "\n".join(lines)
 
