@@ -71,11 +71,27 @@ def in_process(tmp_path_factory):
 
 def test_rows_equal_the_batch_solver(in_process):
     spec, rows, _ = in_process
-    from parashock.sweeps import _apply, conditions_from_fields
+    from parashock.atmosphere import air_density
+    from parashock.conditions import Conditions
 
-    nominal = conditions_from_fields({"test_id": "n", **spec.nominal})
+    # the cases built here, field by field, from the drawn quantities
     inputs = sample(spec)
-    cases = [_apply(nominal, dict(r)) for _, r in inputs.iterrows()]
+    cases = [
+        Conditions(
+            nominal_diameter=d0,
+            suspended_mass=w / 9.80665,
+            snatch_velocity=v,
+            air_density=float(air_density(h)),
+            altitude=h,
+        )
+        for d0, w, v, h in zip(
+            inputs["nominal_diameter"],
+            inputs["suspended_weight"],
+            inputs["snatch_velocity"],
+            inputs["altitude"],
+            strict=True,
+        )
+    ]
     batch = solve_batch(PAIR, cases, ModelOptions(), histories=False)
     np.testing.assert_array_equal(rows["max_force"], batch.max_force)
     np.testing.assert_array_equal(rows["filling_time"], batch.filling_time)

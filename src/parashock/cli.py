@@ -385,8 +385,7 @@ def _run_import(args) -> int:
         )
         inputs = [manifest, *_manifest_inputs(manifest)]
         _write_campaign(records, out, inputs)
-        for line, why in failures:
-            print(f"skipped {manifest} line {line}: {' '.join(why.split())}")
+        _print_skipped([(f"{manifest} line {line}", why) for line, why in failures])
         print(f"wrote {_count(len(records), 'record')} to {out}")
         return 0
     if not args.force:
@@ -425,32 +424,25 @@ def _manifest_inputs(manifest: Path) -> list[Path]:
 
 
 def _write_campaign(records, out: Path, inputs) -> None:
-    from parashock.io import write_hdf5
-    from parashock.io.atomic import commit_outputs
+    """A campaign's records as a dataset (folder or FILE.h5), never over a record."""
+    from parashock.io import Dataset, write_dataset
     from parashock.io.csvtext import safe_name
-    from parashock.io.record_csv import format_record
 
-    if out.suffix.lower() in (".h5", ".hdf5"):
-        _check_outputs([out], inputs)
-        commit_outputs({out: lambda tmp: write_hdf5(records, [], tmp)})
-        return
-    names = [out / f"{safe_name(r.test_id)}.csv" for r in records]
-    _check_outputs([], inputs, names=names)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"'{out}': expected an output folder or FILE.h5, found a file")
-    existing = [n for n in names if n.exists()]
-    if existing:
-        raise UsageError(
-            f"'{existing[0]}': a record of that name is there already "
-            "(nothing is written over)"
-        )
-    writers = {
-        n.name: (lambda text: lambda tmp: tmp.write_text(text, encoding="utf-8"))(
-            format_record(r)
-        )
-        for n, r in zip(names, records, strict=True)
-    }
-    commit_outputs(folders={out: writers})
+    if out.suffix.lower() not in (".h5", ".hdf5"):
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"'{out}': expected an output folder or FILE.h5, found a file")
+        existing = [
+            n for r in records if (n := out / f"{safe_name(r.test_id)}.csv").exists()
+        ]
+        if existing:
+            raise UsageError(
+                f"'{existing[0]}': a record of that name is there already "
+                "(nothing is written over)"
+            )
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"'{out}': expected an existing folder '{parent}' for it")
+    write_dataset(Dataset(records=list(records)), out, inputs=inputs)
 
 
 register(
@@ -970,7 +962,7 @@ def _configure_sweep(p):
 
 def _run_sweep(args) -> int:
     from parashock.functions import read_functions
-    from parashock.sweeps import labelled, read_spec, sweep
+    from parashock.sweeps import read_spec, sweep
 
     if bool(args.design) == bool(args.monte_carlo):
         raise UsageError("expected DESIGN.csv or --monte-carlo SPEC.toml (one of them)")
@@ -1007,11 +999,12 @@ def _run_sweep(args) -> int:
         from parashock.plots.sweep_plots import plot_sweep
 
         commit_outputs({args.plot: lambda p: plot_sweep(summary, p, units=args.units)})
-    _print_sweep(summary, args, labelled)
+    _print_sweep(summary, args)
     return 0
 
 
-def _print_sweep(summary, args, labelled) -> None:
+def _print_sweep(summary, args) -> None:
+    from parashock.sweeps import labelled
     from parashock.units import from_si, unit_table
 
     unit = unit_table(args.units)["force"]

@@ -51,6 +51,8 @@ __all__ = [
     "check_level",
     "group_folds",
     "calibrate",
+    "fold_predictions",
+    "left_out_bounds",
 ]
 
 GROUP_TOLERANCE = 0.01
@@ -390,19 +392,62 @@ def calibrate(
         scheduler=scheduler,
         **derive_options,
     )
+    _, residuals = fold_predictions(pairs, tests, groups, mode, options)
+    return Calibration(
+        mode, method, by, pairs, groups, residuals, [t.test_id for t in tests]
+    )
+
+
+def fold_predictions(pairs, tests, groups, mode, options):
+    """Every fold pair's prediction of every test, and each test's own residual.
+
+    Returns
+    -------
+    tuple of dict
+        ``(predictions, residuals)`` per quantity: predictions of shape
+        (folds, tests), and ``|ln(measured / prediction of the test's own fold)|``
+        of shape (tests,), NaN where not measured.
+    """
     conditions = [t.conditions.replace(filling_time=None) for t in tests]
     predictions = _predict(pairs, conditions, mode, options)
     measured = _measured(tests)
     rows = np.arange(len(tests))
     residuals = {}
     for q in QUANTITIES:
-        own = predictions[q][groups, rows]
         with np.errstate(divide="ignore", invalid="ignore"):
-            residuals[q] = np.abs(np.log(measured[q] / own))
+            residuals[q] = np.abs(np.log(measured[q] / predictions[q][groups, rows]))
         residuals[q][~np.isfinite(residuals[q])] = np.nan
-    return Calibration(
-        mode, method, by, pairs, groups, residuals, [t.test_id for t in tests]
-    )
+    return predictions, residuals
+
+
+def left_out_bounds(predicted, residuals, groups, level: float):
+    """Each test's CV+ interval from the other groups' folds and residuals only.
+
+    Parameters
+    ----------
+    predicted : numpy.ndarray
+        Every fold's prediction of every test, (folds, tests).
+    residuals : numpy.ndarray
+        Each test's out-of-sample residual, (tests,).
+    groups : numpy.ndarray
+        Each test's fold.
+    level : float
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(low, high)`` per test (in the predictions' units).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_predicted = np.log(predicted)
+    low = np.full(groups.size, np.nan)
+    high = np.full(groups.size, np.nan)
+    for i in range(groups.size):
+        others = groups != groups[i]
+        centres = log_predicted[groups[others], i][:, None]
+        lo, hi = cv_plus_bounds(centres, residuals[others], level)
+        low[i], high[i] = np.exp(lo[0]), np.exp(hi[0])
+    return low, high
 
 
 def fold_groups(tests, by: str, minimum: int = MIN_GROUPS) -> np.ndarray:

@@ -296,20 +296,35 @@ def sample(spec: Spec) -> pd.DataFrame:
     return pd.DataFrame({v.key: v.ppf(u[:, j]) for j, v in enumerate(spec.variables)})
 
 
-def _apply(nominal, values: dict):
-    """The nominal conditions with the dispersed quantities of one case (SI)."""
+def _cases(nominal, inputs: pd.DataFrame) -> list:
+    """The nominal conditions with each row's dispersed quantities (SI).
+
+    The fields the quantities set are computed for the whole block at once
+    (weights to masses; altitudes to air densities through the standard
+    atmosphere, which costs ~0.3 ms a call one case at a time).
+    """
     changes = {}
-    for key, value in values.items():
+    for key in inputs.columns:
+        values = inputs[key].to_numpy(dtype=float)
         if key == "suspended_weight":
-            changes["suspended_mass"] = value / STANDARD_GRAVITY
+            changes["suspended_mass"] = values / STANDARD_GRAVITY
         elif key == "parachute_weight":
-            changes["parachute_mass"] = value / STANDARD_GRAVITY
+            changes["parachute_mass"] = values / STANDARD_GRAVITY
         elif key == "altitude":
-            changes["altitude"] = value
-            changes["air_density"] = float(air_density(value))
+            changes["altitude"] = values
+            changes["air_density"] = np.asarray(air_density(values), dtype=float)
         else:
-            changes[key] = value
-    return nominal.replace(**changes)
+            changes[key] = values
+    names = list(changes)
+    columns = [changes[n].tolist() for n in names]
+    return (
+        [
+            nominal.replace(**dict(zip(names, row, strict=True)))
+            for row in zip(*columns, strict=True)
+        ]
+        if names
+        else [nominal] * len(inputs)
+    )
 
 
 # ------------------------------------------------------------------ execution
@@ -335,11 +350,7 @@ def _solve_chunk(job: _Job, start: int, stop: int) -> pd.DataFrame:
     if job.conditions is not None:
         cases = list(job.conditions[start:stop])
     else:
-        columns = list(inputs.columns)
-        cases = [
-            _apply(job.nominal, dict(zip(columns, row, strict=True)))
-            for row in inputs.itertuples(index=False, name=None)
-        ]
+        cases = _cases(job.nominal, inputs)
     batch = solve_batch(job.functions, cases, job.options, histories=False, errors="report")
     out = inputs.reset_index(drop=True).copy()
     out.insert(0, "case", np.arange(start, stop))

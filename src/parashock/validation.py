@@ -500,22 +500,12 @@ def leave_one_out(
 
 def _add_loo_intervals(report, tests, pairs, groups, mode, options, level) -> None:
     """Each test's CV+ interval from the other groups' folds and residuals."""
-    from parashock.intervals import _predict, cv_plus_bounds
+    from parashock.intervals import fold_predictions, left_out_bounds
 
-    conditions = [t.conditions.replace(filling_time=None) for t in tests]
-    predicted = _predict(pairs, conditions, mode, options)["max_force"]  # (K, n)
-    measured = report.table["max_force_measured"].to_numpy(dtype=float)
-    rows = np.arange(len(tests))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        log_predicted = np.log(predicted)
-        residuals = np.abs(np.log(measured) - log_predicted[groups, rows])
-    low = np.full(len(tests), np.nan)
-    high = np.full(len(tests), np.nan)
-    for i in rows:
-        others = groups != groups[i]
-        centres = log_predicted[groups[others], i][:, None]
-        lo, hi = cv_plus_bounds(centres, residuals[others], level)
-        low[i], high[i] = np.exp(lo[0]), np.exp(hi[0])
+    predictions, residuals = fold_predictions(pairs, tests, groups, mode, options)
+    low, high = left_out_bounds(
+        predictions["max_force"], residuals["max_force"], groups, level
+    )
     report.table[f"{mode}:max_force_low"] = low
     report.table[f"{mode}:max_force_high"] = high
 

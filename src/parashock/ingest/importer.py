@@ -23,6 +23,7 @@ from parashock.exceptions import (
     DataWarning,
     FileFormatError,
     InputError,
+    MissingFieldError,
     OptionsError,
     TableError,
     UnitError,
@@ -34,10 +35,11 @@ from parashock.ingest.timebase import (
     find_line_stretch,
     find_snatch,
     log_time,
+    pre_trigger_level,
 )
 from parashock.io.fields import QUANTITY_FIELDS, conditions_from_fields
 from parashock.io.record_csv import TestRecord, make_record
-from parashock.units import STANDARD_GRAVITY, from_si, parse_number_and_unit
+from parashock.units import STANDARD_GRAVITY, from_si, parse_number_and_unit, parse_unit
 
 __all__ = [
     "TIME_ZEROS",
@@ -180,8 +182,6 @@ def _measured_force(table, column, force_unit, force_scale) -> tuple[np.ndarray,
             field=column.name,
         )
     if force_unit is not None:
-        from parashock.units import parse_unit
-
         given = parse_unit(str(force_unit), "force", field="--force-unit")
         if unit is not None and unit != given:
             raise OptionsError(
@@ -195,8 +195,6 @@ def _measured_force(table, column, force_unit, force_scale) -> tuple[np.ndarray,
             source=table.source,
             field=column.name,
         )
-    from parashock.units import parse_unit
-
     unit = parse_unit(unit, "force", field=column.name, source=table.source)
     return values, unit
 
@@ -238,15 +236,16 @@ def _acceleration(table: RawTable, spec: str, unit_option) -> tuple[np.ndarray, 
     return -magnitude, "the magnitude of " + ", ".join(f"'{n}'" for n in names)
 
 
-def _riser_force(acceleration, time, conditions, zero: int) -> np.ndarray:
+def _riser_force(acceleration, time, conditions, zero: int | None = None) -> np.ndarray:
     """F = m_l (g cos(theta) - a) - q S_load along the flight path. [N]
 
-    The load's own drag needs its speed: v_s at the snatch plus the integral of the
-    acceleration from there (trapezoids).
+    The load's own drag needs its speed: v_s at the snatch (row ``zero``) plus the
+    integral of the acceleration from there (trapezoids). Without ``zero`` (time
+    zero not found yet) or a ``load_drag_area``, the drag is left out.
     """
     m = conditions.suspended_mass
     force = m * (STANDARD_GRAVITY * math.cos(conditions.trajectory_angle) - acceleration)
-    if conditions.load_drag_area:
+    if conditions.load_drag_area and zero is not None:
         steps = np.diff(time) * 0.5 * (acceleration[1:] + acceleration[:-1])
         v = np.r_[0.0, np.cumsum(steps)]
         v = conditions.snatch_velocity + v - v[zero]
@@ -289,14 +288,16 @@ def _time_zero(kind, time, force, level, source) -> tuple[int, int | None]:
         raise OptionsError(
             f"--time-zero: expected one of {', '.join(TIME_ZEROS)}, found '{kind}'"
         )
+    pre = pre_trigger_level(force)  # once: a percentile of the whole log
     if kind == "keep":
         try:
-            stretch = find_line_stretch(force, find_snatch(force), level)
+            peak = find_snatch(force, pre_trigger=pre)
+            stretch = find_line_stretch(force, peak, level, pre_trigger=pre)
         except TableError:
             stretch = None
         return int(np.searchsorted(time, 0.0)), stretch
-    peak = find_snatch(force, source=source)
-    stretch = find_line_stretch(force, peak, level)
+    peak = find_snatch(force, source=source, pre_trigger=pre)
+    stretch = find_line_stretch(force, peak, level, pre_trigger=pre)
     return (peak if kind == "snatch" else stretch), stretch
 
 
@@ -369,14 +370,14 @@ def import_test(
     -------
     TestRecord or ImportResult
     """
-    header, conditions_obj, sheet_name = _header_and_conditions(conditions, fields)
+    header, conditions_obj = _header_and_conditions(conditions, fields)
     table = read_log(force, sheet=sheet)
     time = log_time(
         table, time_column=time_column, sample_rate=sample_rate, start=log_start
     )
     if acceleration_column:
         acceleration, how = _acceleration(table, acceleration_column, acceleration_unit)
-        values = _riser_force(acceleration, time, conditions_obj, 0)
+        values = _riser_force(acceleration, time, conditions_obj)  # drag: below
         unit = _record_force_unit(header)
         values = from_si(values, unit, "force")
     else:
@@ -411,10 +412,10 @@ def import_test(
     t0 = float(time[zero]) if time_zero != "keep" else 0.0
     t_record = time[zero:] - t0
     f_record = values[zero:]
-    result = _with_film(
-        header, film, frame_rate, frame_zero, t0, time, t_record, f_record, unit, table
+    columns, header, tf_source = _with_film(
+        header, film, frame_rate, frame_zero, t0, time, t_record, f_record, unit
     )
-    columns, header, tf_source, notices = result
+    notices = []
     header = _import_keys(header, table, film, time_zero, t0, zero, offset, unit, how)
     record = make_record(header, columns, source=str(force))
     if tf_source == "none":
@@ -442,16 +443,12 @@ def _header_and_conditions(conditions, fields):
         {"test_id": header.pop("test_id", ""), **header} if "test_id" in header else header
     )
     if not header.get("test_id", "").strip():
-        from parashock.exceptions import MissingFieldError
-
         raise MissingFieldError(
             "expected the key 'test_id' (in the test sheet or --test-id), found none",
             source=name,
             field="test_id",
         )
-    probe = dict(header)
-    conditions_obj = conditions_from_fields(probe, source=name, lines=lines)
-    return header, conditions_obj, name
+    return header, conditions_from_fields(header, source=name, lines=lines)
 
 
 def _record_force_unit(header) -> str:
@@ -460,15 +457,19 @@ def _record_force_unit(header) -> str:
 
 
 def _with_film(
-    header, film_path, frame_rate, frame_zero, t0, time, t_record, f_record, unit, table
+    header, film_path, frame_rate, frame_zero, t0, time, t_record, f_record, unit
 ):
+    """The record's columns, its header, and where its filling time came from.
+
+    The film's frames go on the log's rows or on rows of their own; the filling
+    time comes from the film when the sheet has none.
+    """
     header = dict(header)
-    notices: list[str] = []
     digits = _resolution(t_record)
     columns = {"time": ("s", np.round(t_record, digits)), "force": (unit, f_record)}
     tf_source = "sheet" if header.get("filling_time", "").strip() else "none"
     if film_path is None:
-        return columns, header, tf_source, notices
+        return columns, header, tf_source
     film = read_film(film_path, frame_rate=frame_rate, frame_zero=frame_zero)
     _check_film_span(film, time)
     if tf_source == "none":
@@ -484,20 +485,24 @@ def _with_film(
         header["pre_trigger_frames"] = str(int(np.sum(~keep)))
     frame_t = np.round(film.time[keep] - t0, digits)
     all_t = np.union1d(columns["time"][1], frame_t)
-    force = np.full(all_t.size, np.nan)
-    force[np.searchsorted(all_t, columns["time"][1])] = f_record
-    values = np.full(all_t.size, np.nan)
-    values[np.searchsorted(all_t, frame_t)] = film.values[keep]
+
+    def placed(at, values):
+        """``values`` on the rows of ``all_t`` at times ``at``, NaN elsewhere."""
+        out = np.full(all_t.size, np.nan)
+        out[np.searchsorted(all_t, at)] = values
+        return out
+
     columns = {
         "time": ("s", all_t),
-        "force": (unit, force),
-        film.column: (film.unit, values),
+        "force": (unit, placed(columns["time"][1], f_record)),
+        film.column: (film.unit, placed(frame_t, film.values[keep])),
     }
     if film.spread is not None:
-        spread = np.full(all_t.size, np.nan)
-        spread[np.searchsorted(all_t, frame_t)] = film.spread[keep]
-        columns["projected_diameter_spread"] = (film.unit, spread)
-    return columns, header, tf_source, notices
+        columns["projected_diameter_spread"] = (
+            film.unit,
+            placed(frame_t, film.spread[keep]),
+        )
+    return columns, header, tf_source
 
 
 def _check_film_span(film: Film, time: np.ndarray) -> None:

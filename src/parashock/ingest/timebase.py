@@ -272,7 +272,7 @@ def pre_trigger_level(force: np.ndarray) -> tuple[float, float]:
     return level, noise
 
 
-def find_snatch(force: np.ndarray, *, source: str | None = None) -> int:
+def find_snatch(force: np.ndarray, *, source: str | None = None, pre_trigger=None) -> int:
     """Index of the snatch-force peak: the first prominent local maximum.
 
     A candidate is a local maximum (the first sample counts: a log may start on
@@ -285,7 +285,7 @@ def find_snatch(force: np.ndarray, *, source: str | None = None) -> int:
     TableError
         No such peak.
     """
-    level, noise = pre_trigger_level(force)
+    level, noise = pre_trigger if pre_trigger is not None else pre_trigger_level(force)
     rise = force - level
     top = float(np.max(rise))
     height = max(SNATCH_MIN_RISE * top, SNATCH_NOISE_FACTOR * noise)
@@ -306,14 +306,15 @@ def find_snatch(force: np.ndarray, *, source: str | None = None) -> int:
 
 
 def find_line_stretch(
-    force: np.ndarray, peak: int, level: float = LINE_STRETCH_LEVEL
+    force: np.ndarray, peak: int, level: float = LINE_STRETCH_LEVEL, pre_trigger=None
 ) -> int:
     """Index of line stretch, on the rise just before the snatch peak.
 
     The first sample at or above ``level`` of the snatch peak's rise above the
-    pre-trigger level.
+    pre-trigger level (``pre_trigger``: :func:`pre_trigger_level` of ``force``,
+    when the caller has it already).
     """
-    base, _ = pre_trigger_level(force)
+    base, _ = pre_trigger if pre_trigger is not None else pre_trigger_level(force)
     threshold = base + level * (force[peak] - base)
     below = np.flatnonzero(force[: peak + 1] < threshold)
     return int(below[-1]) + 1 if below.size else 0
