@@ -239,7 +239,9 @@ def test_bad_spec_exits_2_and_writes_nothing(tmp_path, capsys, body, word):
     assert not out.exists()
 
 
-def test_unreachable_scheduler_exits_2_and_writes_nothing(tmp_path, capsys):
+def test_unreachable_scheduler_exits_2_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    # nothing listens on port 9: the client gives up after its timeout (2 s here)
+    monkeypatch.setattr("parashock.cluster.SCHEDULER_TIMEOUT", "2s")
     spec = _spec(tmp_path, DISPERSION, cases=10)
     out = tmp_path / "r.csv"
     arguments = ["sweep", "--monte-carlo", str(spec), "--scheduler", "tcp://127.0.0.1:9"]

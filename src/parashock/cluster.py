@@ -13,7 +13,10 @@ from contextlib import contextmanager
 
 from parashock.exceptions import OptionsError
 
-__all__ = ["dask_client", "run_all"]
+__all__ = ["dask_client", "run_all", "SCHEDULER_TIMEOUT"]
+
+SCHEDULER_TIMEOUT = "10s"
+"""How long to try reaching a scheduler given by address before giving up."""
 
 
 @contextmanager
@@ -30,7 +33,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         ) from None
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except (OSError, TimeoutError) as exc:
             raise OptionsError(
                 f"--scheduler: cannot reach the Dask scheduler at {scheduler} ({exc})"
