@@ -48,5 +48,7 @@ def test_overshoot_is_not_forced_monotone():
 
 
 def test_too_few_samples():
-    with pytest.raises(ExtractionError, match="at least 5"):
-        fit_area([0, 0.5, 1], [1, 2, 3])
+    with pytest.raises(
+        ExtractionError, match="at least 4 area samples up to T = 1, found 3"
+    ):
+        fit_area([0, 0.5, 1, 1.2, 1.3], [1, 2, 3, 3, 3], break_at=1.0)

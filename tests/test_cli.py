@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 from conftest import PREDICT_44
 
@@ -144,8 +145,36 @@ def test_extract_writes_a_table_and_a_figure_per_record(records, tmp_path):
         "volume_rate",
         "inflow_ratio",
         "blended",
+        "area_ratio_low",
+        "area_ratio_high",
+        "velocity_ratio_low",
+        "velocity_ratio_high",
+        "inflow_ratio_low",
+        "inflow_ratio_high",
     ]
     assert "# force_fit_degree:" in text and "# area_fit_rms:" in text
+    # the default extraction: the joint fit, with its own t_f and the band level
+    assert "# extraction: joint\n" in text and "# joint_filling_time:" in text
+    assert "# band_level: 0.9\n" in text and "# full_open_area_source: film\n" in text
+    table = pd.read_csv(out / "SYN-0.csv", comment="#")
+    for name in ("area_ratio", "inflow_ratio"):
+        assert (table[f"{name}_low"] <= table[f"{name}_high"]).all()
+
+
+def test_extract_paper_without_bands_and_bad_levels(records, tmp_path, capsys):
+    out = tmp_path / "ex"
+    args = ["extract", str(records), "--out", str(out), "--no-plots", "--no-bands"]
+    assert main([*args, "--extraction", "paper"]) == 0
+    text = (out / "SYN-1.csv").read_text()
+    assert "# extraction: paper\n" in text and "inflow_ratio_low" not in text
+    b = tmp_path / "b"
+    assert main(["extract", str(records), "--out", str(b), "--level", "1.5"]) == 2
+    assert "--level" in capsys.readouterr().err
+    assert not b.exists()
+    bad = ["extract", str(records), "--out", str(tmp_path / "c"), "--extraction", "x"]
+    with pytest.raises(SystemExit) as exc:
+        main(bad)
+    assert exc.value.code == 2
 
 
 def test_extract_skips_a_force_only_record_with_a_notice(

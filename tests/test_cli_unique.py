@@ -87,11 +87,12 @@ def test_malformed_record_stops_or_is_skipped(small, tmp_path, capsys):
     text = (small / f"{SUBSET[0]}.csv").read_text().replace("# test_id: ", "# test_id: X")
     bad.write_text(text.replace("0.001,", "0.00x,", 1))
     table, report = tmp_path / "f.csv", tmp_path / "r.csv"
-    assert main(["derive", str(small), "--out", str(table)]) == 2
+    paper = ["--extraction", "paper"]  # what is checked here is the input handling
+    assert main(["derive", str(small), "--out", str(table), *paper]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "zz-bad.csv" in err[0]
     assert not table.exists()
-    assert main(["derive", str(small), "--out", str(table), "--skip-bad"]) == 0
+    assert main(["derive", str(small), "--out", str(table), "--skip-bad", *paper]) == 0
     assert "skipped" in capsys.readouterr().out and table.exists()
     assert (
         main(["validate", str(small), "--functions", str(table), "--out", str(report)]) == 2
@@ -127,6 +128,8 @@ def test_leave_one_out_on_the_command_line(small, tmp_path, capsys):
                 "mean",
                 "--mode",
                 "continuity",
+                "--extraction",
+                "paper",
                 "--out",
                 str(report),
             ]
@@ -137,6 +140,7 @@ def test_leave_one_out_on_the_command_line(small, tmp_path, capsys):
     assert "leave-one-condition-out" in capsys.readouterr().out
     assert len(pd.read_csv(report)) == len(SUBSET)
     arguments = ["validate", str(small), "--loo", "mean", "--loo-by", "record"]
+    arguments += ["--extraction", "paper"]
     assert main([*arguments, "--mode", "continuity", "--out", str(report)]) == 0
     assert "leave-one-test-out" in capsys.readouterr().out
 
@@ -180,9 +184,16 @@ def test_validate_and_predict_use_the_shipped_tables(small, tmp_path, capsys):
     assert str(SHIPPED_FUNCTIONS["prescribed_area"]) in capsys.readouterr().out
 
 
+@pytest.fixture(scope="module")
+def shipped_extractions():
+    """The dataset's extractions as the shipped tables were derived (the default)."""
+    return ps.extract_many(ps.read_dataset(DATASET).records)
+
+
 @pytest.mark.slow
+@pytest.mark.xdist_group("shipped_tables")  # one worker: the extractions once
 @pytest.mark.parametrize("mode", list(SHIPPED_FUNCTIONS))
-def test_shipped_tables_regenerate(mode, tmp_path):
+def test_shipped_tables_regenerate(mode, tmp_path, shipped_extractions):
     """The shipped table is what its documented command makes from the dataset."""
     from parashock.data.__main__ import main as regenerate
 
@@ -192,28 +203,56 @@ def test_shipped_tables_regenerate(mode, tmp_path):
     args = [str(DATASET), "--out", str(tmp_path), "--mode", mode, "--no-intervals"]
     assert regenerate(args) == 0
     again = read_functions(target)
-    # the fit is deterministic; across platforms the optimiser's path may differ in
-    # the last digits only
-    np.testing.assert_allclose(again.area_ratio, shipped.area_ratio, rtol=1e-6, atol=1e-9)
+    # extraction and fit are deterministic; across platforms the least-squares
+    # paths (each record's joint fit, then the fit of the pair) may differ in the
+    # last digits: 1e-5, where the pair's own band is ~1e-2 wide
+    np.testing.assert_allclose(again.area_ratio, shipped.area_ratio, rtol=1e-5, atol=1e-7)
     np.testing.assert_allclose(
-        again.inflow_ratio, shipped.inflow_ratio, rtol=1e-6, atol=1e-9
+        again.inflow_ratio, shipped.inflow_ratio, rtol=1e-5, atol=1e-7
     )
     for key in ("method", "mode", "tests"):
         assert again.metadata[key] == shipped.metadata[key]
     # the stored fold of the first condition group (3 repeats of a 3 ft test) is the
     # fit derived without that group
     from parashock.averaging import derive
-    from parashock.extraction import extract
     from parashock.intervals import Calibration
     from parashock.options import ModelOptions
 
     calibration = Calibration.from_table(shipped)
-    records = ps.read_dataset(DATASET).records
-    others = [extract(r) for r, g in zip(records, calibration.fold_of, strict=True) if g]
+    others = [e for e, g in zip(shipped_extractions, calibration.fold_of, strict=True) if g]
     fold = derive(others, "fit", mode=mode, options=ModelOptions(mode=mode)).functions
     np.testing.assert_allclose(
-        fold.area_ratio, calibration.folds[0].area_ratio, rtol=1e-6, atol=1e-9
+        fold.area_ratio, calibration.folds[0].area_ratio, rtol=1e-5, atol=1e-7
     )
     np.testing.assert_allclose(
-        fold.inflow_ratio, calibration.folds[0].inflow_ratio, rtol=1e-6, atol=1e-9
+        fold.inflow_ratio, calibration.folds[0].inflow_ratio, rtol=1e-5, atol=1e-7
     )
+
+
+def test_derive_weighs_the_mean_by_the_tests_bands(small, tmp_path, capsys):
+    table = tmp_path / "w.csv"
+    args = ["derive", str(small), "--extraction", "paper", "--out", str(table)]
+    assert main([*args, "--weights", "inverse-variance"]) == 0
+    weighted = read_functions(table)
+    assert weighted.metadata["weights"] == "inverse-variance"
+    assert main([*args[:-1], str(tmp_path / "e.csv")]) == 0
+    equal = read_functions(tmp_path / "e.csv")
+    # the weights move the mean, within the tests' range
+    assert not np.allclose(weighted.inflow_ratio, equal.inflow_ratio)
+    spread = equal.extra["inflow_ratio_std"].to_numpy()
+    assert np.all(np.abs(weighted.inflow_ratio - equal.inflow_ratio) <= 3 * spread + 1e-12)
+    assert (
+        main(
+            [
+                *args[:-1],
+                str(tmp_path / "m.csv"),
+                "--method",
+                "median",
+                "--weights",
+                "inverse-variance",
+            ]
+        )
+        == 2
+    )
+    assert "--weights" in capsys.readouterr().err
+    assert not (tmp_path / "m.csv").exists()

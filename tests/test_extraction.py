@@ -41,7 +41,7 @@ def test_continuity_round_trip_gives_back_phi_area_and_velocity(
     truth_pair, continuity_record
 ):
     run, record = continuity_record
-    ex = extract(record)
+    ex = extract(record, method="paper")
     T = ex.table["T"].to_numpy()
     h = run.history
     late = T >= T_B
@@ -60,7 +60,7 @@ def test_prescribed_round_trip_gives_back_area_and_filling_time(
     truth_pair, prescribed_record
 ):
     run, record = prescribed_record
-    ex = extract(record)
+    ex = extract(record, method="paper")
     T = ex.table["T"].to_numpy()
     assert np.max(np.abs(ex.table["area_ratio"] - truth_pair.area(T))) < 1e-3
     # the extracted phi returns the record's t_f through the continuity integral
@@ -70,8 +70,8 @@ def test_prescribed_round_trip_gives_back_area_and_filling_time(
 
 def test_paper_eq7_velocity_differs_under_gravity(prescribed_record):
     _, record = prescribed_record
-    default = extract(record)
-    paper = extract(record, velocity="paper_eq7")
+    default = extract(record, method="paper")
+    paper = extract(record, velocity="paper_eq7", method="paper")
     # horizontal deployment: the path bends down and gravity adds speed the paper's
     # form misses, so its velocity is lower at the end of the fill
     assert paper.table["velocity_ratio"].iloc[-1] < default.table["velocity_ratio"].iloc[-1]
@@ -79,11 +79,13 @@ def test_paper_eq7_velocity_differs_under_gravity(prescribed_record):
 
 def test_table_and_diagnostics(continuity_record):
     _, record = continuity_record
-    ex = extract(record)
+    ex = extract(record, method="paper")
     assert list(ex.table.columns) == list(EXTRACTION_COLUMNS)
     assert ex.table["blended"].sum() == 15 and ex.table["inflow_ratio"].iloc[0] == 1.0
     d = ex.diagnostics()
-    assert d["area_fit_monotone"] and 2 <= d["force_fit_degree"] <= 20
+    assert d["area_fit_monotone"] and 2 <= d["force_fit_degree"] <= d["force_fit_cap"]
+    # noise-free samples are taken as exact, and the fit leaves residual freedom
+    assert d["area_fit_exact"] and d["area_fit_edf"] < d["area_fit_samples"]
     f = ex.functions()
     assert f.area(1.0) == pytest.approx(1.0)
 
@@ -107,7 +109,7 @@ def test_force_only_record_is_refused_by_the_inflow_step():
         _header(), {"time": ("s", t), "force": ("lbf", 1000 * np.sin(t) ** 2)}
     )
     with pytest.raises(ExtractionError, match="force only"):
-        extract(record)
+        extract(record, method="paper")
 
 
 def _ramp_record(end_time, **header):
@@ -152,10 +154,10 @@ def test_pre_trigger_rows_are_left_out_of_the_fit_with_a_warning(continuity_reco
     columns = {k: (record.units[k], shifted[k].to_numpy()) for k in shifted.columns}
     with_pre = make_record(record.header, columns, source="pre.csv")
     with pytest.warns(DataWarning, match="50 rows at negative time"):
-        result = extract(with_pre)
+        result = extract(with_pre, method="paper")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        clean = extract(record)
+        clean = extract(record, method="paper")
     # the rows before time zero change nothing of the extraction
     np.testing.assert_allclose(
         result.table["inflow_ratio"], clean.table["inflow_ratio"], rtol=1e-9

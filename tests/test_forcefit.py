@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from parashock.exceptions import ExtractionError
+from parashock.exceptions import ExtractionError, FitWarning
 from parashock.extraction.forcefit import _BLOCK_ROWS, _NestedFits, fit_force
 
 TRUE = np.polynomial.Polynomial([200.0, 1500.0, -4000.0, 9000.0, -5000.0, -1500.0])
@@ -33,7 +33,18 @@ def test_bic_picks_the_true_degree_without_noise_penalty_games():
     T, F, _ = _noisy(sigma=5.0)
     fit = fit_force(T, F, "bic")
     assert fit.degree == 5
-    assert set(fit.scores) == set(range(2, 21))
+    # the first cap: one coefficient per 8 samples, at most 30; not widened
+    assert fit.cap == 30 and not fit.at_cap
+    assert set(fit.scores) == set(range(2, 31))
+
+
+def test_a_criterion_at_the_cap_widens_the_search_and_then_says_so():
+    T = np.linspace(0, 1, 3000)
+    # noise-free, of finite smoothness: every degree fits better, BIC wants them all
+    F = 1000 * np.abs(T - 0.4) ** 1.5
+    with pytest.warns(FitWarning, match="highest degree tried"):
+        fit = fit_force(T, F, "bic")
+    assert fit.at_cap and fit.cap == fit.degree == 60
 
 
 def test_fixed_degree_reproduces_a_polynomial_exactly():

@@ -84,7 +84,9 @@ def test_level_outside_zero_one_is_refused(level):
 @pytest.fixture(scope="module")
 def shipped():
     dataset = ps.read_dataset(DATASET)
-    return dataset.records, [extract(r) for r in dataset.records]
+    # the paper's extraction (0.1 s a record): these tests check the grouping and
+    # the intervals, whichever extraction made the tests' functions
+    return dataset.records, [extract(r, method="paper") for r in dataset.records]
 
 
 def test_three_repeats_are_one_group_and_leave_together(shipped):
@@ -255,7 +257,7 @@ def test_fewer_than_five_groups_cannot_calibrate(shipped, tmp_path, capsys):
     few = [r for r in shipped[0] if r.test_id.startswith("003ft-0.5lb")]
     assert len(set(condition_groups(few))) == 3
     with pytest.raises(exc.InputError, match="at least 5 groups"):
-        calibrate([extract(r) for r in few], "mean", mode="prescribed_area")
+        calibrate([extract(r, method="paper") for r in few], "mean", mode="prescribed_area")
     folder = tmp_path / "few"
     folder.mkdir()
     for r in few:

@@ -95,7 +95,7 @@ def test_leave_one_out_predicts_each_test_without_it(truth_pair, model_records):
     from parashock.averaging import derive
     from parashock.extraction import extract
 
-    extractions = [extract(r) for r in model_records]
+    extractions = [extract(r, method="paper") for r in model_records]
     loo = leave_one_out(extractions, "mean", modes=("continuity",), by="record")
     predicted = loo.table["continuity:max_force_predicted"].to_numpy()
     # each row is the prediction of the pair derived from the other tests alone

@@ -20,7 +20,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a bare source tr
 from parashock.averaging import DerivedFunctions, derive
 from parashock.baselines import knacke, pflanz
 from parashock.conditions import Conditions
-from parashock.extraction import ExtractionResult, extract
+from parashock.extraction import ExtractionResult, extract, extract_many
 from parashock.forward.batch import solve_batch
 from parashock.forward.reference import solve
 from parashock.forward.twobody import ElasticLines, nylon_lines
@@ -58,6 +58,7 @@ __all__ = [
     "ValidationReport",
     "derive",
     "extract",
+    "extract_many",
     "import_campaign",
     "import_test",
     "knacke",

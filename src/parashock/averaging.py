@@ -447,6 +447,7 @@ def derive(
     steps_per_interval: int = 2,
     progress: bool = False,
     bands: bool = True,
+    weights: str = "equal",
 ) -> DerivedFunctions:
     """Derive one pair of area and inflow functions from many tests (Section V).
 
@@ -482,6 +483,10 @@ def derive(
         ``area_ratio_low``, ``area_ratio_high``, ``inflow_ratio_low`` and
         ``inflow_ratio_high``. ``select`` and ``fit`` give none: each resample would
         be a full derivation (a fit takes ~25 s; 200 of them, 80 min).
+    weights : {"equal", "inverse-variance"}, optional
+        ``mean``: every test alike (default), or each test at each T by the
+        inverse of its variance there (:func:`inverse_variance_mean`): the
+        extractions must carry their bands (``extract(..., bands=True)``).
 
     Returns
     -------
@@ -497,6 +502,12 @@ def derive(
         raise OptionsError(
             f"method: expected one of {', '.join(METHODS)}, found {method!r}"
         )
+    if weights not in WEIGHTS:
+        raise OptionsError(
+            f"weights: expected one of {', '.join(WEIGHTS)}, found {weights!r}"
+        )
+    if weights != "equal" and method != "mean":
+        raise OptionsError(f"weights: '{weights}' is for the mean, found method {method!r}")
     extractions = list(extractions)
     if not extractions:
         raise ParashockError(
@@ -520,6 +531,8 @@ def derive(
         "steps_per_interval": steps_per_interval,
         "progress": progress,
     }
+    if weights == "inverse-variance":
+        settings["variances"] = _band_variances(extractions, grid)
     pair_area, pair_inflow, details = _METHODS[method](
         tests, area, inflow, grid, records, options.replace(mode=mode), settings
     )
@@ -538,6 +551,8 @@ def derive(
     }
     if method == "select":
         metadata["selected"] = details["selected"]
+    if weights != "equal":
+        metadata["weights"] = weights
     if band is not None:
         metadata["bands"] = band[1]
     pair = _pair(grid, pair_area, pair_inflow, extra, metadata)
@@ -595,8 +610,76 @@ def _group_bootstrap(area, inflow, records, method):
     return columns, description
 
 
+WEIGHTS = ("equal", "inverse-variance")
+"""How ``mean`` weighs the tests."""
+
+VARIANCE_FLOOR = 1e-6
+"""Least variance of a test's value at a T (a band of +-0.0016 at 90 %): a
+vanishing band (at T = 0, where phi = 1 by construction) weighs no more than this. [-]"""
+
+
+def _band_variances(extractions, grid):
+    """Each test's variance of a(T) and phi(T) on ``grid``, from its band."""
+    from scipy.stats import norm
+
+    area, inflow = [], []
+    for e in extractions:
+        if "inflow_ratio_low" not in e.table:
+            raise OptionsError(
+                f"weights: inverse-variance needs every extraction's bands, found none "
+                f"for '{e.test_id}' (extract with bands=True)"
+            )
+        level = e.settings.get("band_level", 0.9)
+        z = float(norm.ppf(0.5 + level / 2))
+        T = e.table["T"].to_numpy()
+        for name, out in (("area_ratio", area), ("inflow_ratio", inflow)):
+            half = (e.table[f"{name}_high"] - e.table[f"{name}_low"]).to_numpy() / (2 * z)
+            out.append(np.maximum(np.interp(grid, T, half) ** 2, VARIANCE_FLOOR))
+    return np.array(area), np.array(inflow)
+
+
+def inverse_variance_mean(values, variances):
+    """Pointwise random-effects mean: weights 1 / (s_i^2 + tau^2).
+
+    ``s_i^2`` is test i's variance at a T (from its band) and tau^2 the variance
+    between tests beyond it, estimated at each T by DerSimonian and Laird's moment
+    estimator (0 when the tests agree within their bands): the tests' own
+    functions differ by more than their noise (each canopy is its own), and
+    weights of 1/s_i^2 alone would let the quietest records stand for all.
+
+    Parameters
+    ----------
+    values, variances : numpy.ndarray
+        Shape ``(tests, grid)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The weighted mean on the grid.
+
+    References
+    ----------
+    .. [1] R. DerSimonian and N. Laird, "Meta-analysis in clinical trials",
+       Controlled Clinical Trials 7, 1986.
+    """
+    w = 1.0 / variances
+    k = values.shape[0]
+    fixed = np.sum(w * values, axis=0) / np.sum(w, axis=0)
+    q = np.sum(w * (values - fixed) ** 2, axis=0)
+    denominator = np.sum(w, axis=0) - np.sum(w**2, axis=0) / np.sum(w, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau2 = np.where(denominator > 0, np.maximum(0.0, (q - (k - 1)) / denominator), 0.0)
+    w_star = 1.0 / (variances + tau2)
+    return np.sum(w_star * values, axis=0) / np.sum(w_star, axis=0)
+
+
 def _derive_mean(tests, area, inflow, grid, records, options, settings):
-    """Pointwise mean of the tests' functions."""
+    """Pointwise mean of the tests' functions (or their inverse-variance mean)."""
+    if "variances" in settings:
+        var_area, var_inflow = settings["variances"]
+        mean_area = inverse_variance_mean(area, var_area)
+        mean_area[-1] = 1.0  # every test has a(1) = 1
+        return mean_area, inverse_variance_mean(inflow, var_inflow), {}
     return area.mean(axis=0), inflow.mean(axis=0), {}
 
 

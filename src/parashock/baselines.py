@@ -228,7 +228,8 @@ def full_open_drag_area(conditions, cap: str = "ellipsoidal") -> np.ndarray:
     conditions : Conditions or sequence of Conditions
         The cases.
     cap : str, optional
-        The canopy model's cap, which sets Sp_max / S0 (0.420 for the default).
+        The canopy model's cap, which sets Sp_max / S0 (0.420 for the default)
+        where a case does not carry its own ``full_open_area_ratio``.
 
     Returns
     -------
@@ -237,7 +238,15 @@ def full_open_drag_area(conditions, cap: str = "ellipsoidal") -> np.ndarray:
     """
     cases = _cases(conditions)
     s0 = np.pi * _column(cases, "nominal_diameter") ** 2 / 4
-    return _column(cases, "drag_coefficient") * get_cap(cap).full_area_ratio * s0
+    default = get_cap(cap).full_area_ratio
+    ratio = np.array(
+        [
+            default if c.full_open_area_ratio is None else c.full_open_area_ratio
+            for c in cases
+        ],
+        dtype=float,
+    )
+    return _column(cases, "drag_coefficient") * ratio * s0
 
 
 def _filling_times(cases, filling_distance):

@@ -214,12 +214,6 @@ def _print_skipped(skipped) -> None:
         print(f"skipped {source}: {' '.join(why.split())}")
 
 
-def _progress(iterable, total, desc):
-    from tqdm.auto import tqdm
-
-    return tqdm(iterable, total=total, desc=desc, unit="test", disable=None, leave=False)
-
-
 # ----------------------------------------------------------------------------- convert
 
 
@@ -251,6 +245,17 @@ register(
 
 
 # ------------------------------------------------------------------------------ import
+
+
+def _degree_cap_arg(text: str):
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer or 'auto', found '{text}'"
+        ) from None
 
 
 def _configure_import(p):
@@ -481,7 +486,11 @@ def _add_extraction_options(p):
         help="force fit degree, or bic, aic, cv (default bic)",
     )
     group.add_argument(
-        "--max-degree", type=int, default=20, help="largest degree tried (20)"
+        "--max-degree",
+        type=_degree_cap_arg,
+        default="auto",
+        help="largest degree tried, or auto (from the sample count, widened "
+        "while the criterion sits at the cap; default)",
     )
     group.add_argument(
         "--velocity",
@@ -496,6 +505,15 @@ def _add_extraction_options(p):
         default=0.15,
         help="T_b of the T -> 0 treatment of phi (default 0.15; 0 disables)",
     )
+    from parashock.extraction.joint import DEFAULT_EXTRACTION, EXTRACTION_METHODS
+
+    group.add_argument(
+        "--extraction",
+        choices=EXTRACTION_METHODS,
+        default=DEFAULT_EXTRACTION,
+        help="paper: the paper's steps; joint: then each test's continuity model "
+        f"fitted to its force and film together (default {DEFAULT_EXTRACTION})",
+    )
     p.add_argument(
         "--skip-bad",
         action="store_true",
@@ -503,13 +521,36 @@ def _add_extraction_options(p):
     )
 
 
-def _extract_all(args, records, options):
-    """Extract every record; with --skip-bad, list those that fail instead."""
-    from parashock.exceptions import ExtractionError, InputError
-    from parashock.extraction import extract
+def _extract_chunk(item):
+    """Some records' extractions, each its result or its input error (for a worker)."""
+    from parashock.extraction import extract_many
 
-    results, skipped = [], []
-    for record in _progress(records, len(records), "extract"):
+    records, settings = item
+    return extract_many(records, errors="report", **settings)
+
+
+def _extract_all(args, records, options, bands=False):
+    """Extract every record; with --skip-bad, list those that fail instead.
+
+    The records are extracted together (the joint fits in lockstep); with --workers
+    or --scheduler, on Dask, in one chunk of records per worker (each record's
+    result is the same whatever the chunks).
+    """
+    from parashock.cluster import dask_client, run_all
+    from parashock.exceptions import ExtractionError
+
+    settings = {
+        "force_degree": args.force_degree,
+        "max_degree": args.max_degree,
+        "velocity": args.velocity,
+        "blend_below": args.blend_below,
+        "options": options,
+        "method": args.extraction,
+        "bands": bands,
+        "band_level": getattr(args, "level", 0.9),
+    }
+    results, skipped, todo = [], [], []
+    for record in records:
         if record.has_force and not record.has_area:
             # valid input (validate takes it), with nothing to extract: a notice
             skipped.append(
@@ -519,21 +560,29 @@ def _extract_all(args, records, options):
                 )
             )
             continue
-        try:
-            results.append(
-                extract(
-                    record,
-                    force_degree=args.force_degree,
-                    max_degree=args.max_degree,
-                    velocity=args.velocity,
-                    blend_below=args.blend_below,
-                    options=options,
-                )
-            )
-        except (ExtractionError, InputError) as exc:
+        todo.append(record)
+    from tqdm.auto import tqdm
+
+    workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
+    pieces = max(1, min(len(todo), workers if not scheduler else 2 * workers))
+    chunks = [todo[k::pieces] for k in range(pieces)]
+    bar = tqdm(total=pieces, desc="extract", unit="chunk", disable=None, leave=False)
+    try:
+        with dask_client(workers, scheduler) as client:
+            done = run_all(_extract_chunk, [(c, settings) for c in chunks], client, bar)
+    finally:
+        bar.close()
+    by_record = {}
+    for chunk, outcome in zip(chunks, done, strict=True):
+        by_record.update({id(r): o for r, o in zip(chunk, outcome, strict=True)})
+    outcomes = [by_record[id(r)] for r in todo]
+    for record, outcome in zip(todo, outcomes, strict=True):
+        if isinstance(outcome, Exception):
             if not args.skip_bad:
-                raise
-            skipped.append((record.source or record.test_id, str(exc)))
+                raise outcome
+            skipped.append((record.source or record.test_id, str(outcome)))
+        else:
+            results.append(outcome)
     if not results:
         raise ExtractionError("no record could be extracted (records need force and area)")
     return results, skipped
@@ -543,6 +592,16 @@ def _configure_extract(p):
     p.add_argument("dataset", nargs="+", help="record CSVs, folders, .h5 files")
     p.add_argument("--out", required=True, help="folder for <test_id>.csv and .png")
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
+    p.add_argument(
+        "--no-bands",
+        action="store_true",
+        help="leave out the uncertainty bands (a bootstrap of each record's "
+        "residuals; about 2 s a record)",
+    )
+    p.add_argument(
+        "--level", type=float, default=0.9, help="level of the bands (default 0.9)"
+    )
+    _add_engine(p)
     _add_extraction_options(p)
     _add_units(p)
     _add_model_options(p, modes=False)
@@ -557,8 +616,9 @@ def _run_extract(args) -> int:
     out = Path(args.out)
     _check_outputs([], args.dataset, folders=[out])
     options = _model_options(args)
+    _checked_level(args)
     dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
-    results, skipped = _extract_all(args, dataset.records, options)
+    results, skipped = _extract_all(args, dataset.records, options, bands=not args.no_bands)
     skipped = list(dataset.skipped) + skipped
     peak_only = sum(len(m.records) for m in dataset.matrices)
     files = {}
@@ -608,6 +668,14 @@ def _configure_derive(p):
         help="mean, median, select (the paper's) or fit (default mean)",
     )
     p.add_argument("--out", required=True, help="function table to write (.csv or .h5)")
+    p.add_argument(
+        "--weights",
+        choices=("equal", "inverse-variance"),
+        default="equal",
+        help="mean: every test alike (default), or by the inverse of each test's "
+        "variance at each T from its bootstrap band, with the between-test "
+        "variance (DerSimonian-Laird)",
+    )
     p.add_argument("--figure", help="also draw the functions with the tests' spread (PNG)")
     p.add_argument(
         "--intervals",
@@ -673,10 +741,22 @@ def _run_derive(args) -> int:
 
     _check_outputs([args.out, args.figure], args.dataset)
     options = _model_options(args)
+    if args.weights != "equal" and args.method != "mean":
+        raise UsageError(
+            f"option --weights: {args.weights} weighs the mean, found --method "
+            f"{args.method}"
+        )
     dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
-    extractions, skipped = _extract_all(args, dataset.records, options)
+    weighted = args.weights != "equal"
+    extractions, skipped = _extract_all(args, dataset.records, options, bands=weighted)
+    weighting = {"weights": args.weights} if weighted else {}
     derived = derive(
-        extractions, args.method, mode=options.mode, options=options, progress=True
+        extractions,
+        args.method,
+        mode=options.mode,
+        options=options,
+        progress=True,
+        **weighting,
     )
     functions = derived.functions
     if args.intervals:
@@ -691,6 +771,7 @@ def _run_derive(args) -> int:
             progress=True,
             workers=args.workers,
             scheduler=args.scheduler,
+            **weighting,
         )
         functions = calibration.attach(functions)
     outputs = {args.out: lambda p: write_functions(functions, p)}
@@ -1054,6 +1135,8 @@ _PREDICT_FIELDS = {
     "trajectory_angle": "trajectory angle from the vertical (default 90 deg)",
     "load_drag_area": "load drag area (default 0)",
     "drag_coefficient": "C_Dp on the projected area (default 1.786)",
+    "full_open_area": "full-open projected area Sp_max: a ratio of S0 ('0.44') or an "
+    "area ('258 ft^2') (default 0.420 S0)",
     "trajectory": "free (field drop, default) or fixed (guided, wind tunnel)",
 }
 
@@ -1323,6 +1406,12 @@ def _configure_synth(p):
         metavar="TEST_ID",
         help="regenerate only these records (no matrix, no truth.json)",
     )
+    p.add_argument(
+        "--realistic",
+        action="store_true",
+        help="the realistic records instead (own full-open area, 3 %% film noise, "
+        "white and low-frequency load-cell noise, 3 %% t_f error)",
+    )
 
 
 def _run_synth(args) -> int:
@@ -1337,6 +1426,7 @@ def _run_synth(args) -> int:
             seed=DEFAULT_SEED if args.seed is None else args.seed,
             only=args.only,
             progress=True,
+            realistic=args.realistic,
         )
     except ValueError as exc:
         raise UsageError(f"option --only: {exc}") from None

@@ -16,6 +16,8 @@ name                        symbol   meaning [unit]
 ``load_drag_area``          (CDS)_l  drag area of the load [m^2] (default 0)
 ``drag_coefficient``        C_Dp     drag coefficient on the projected area [-]
 ``trajectory``              -        ``"free"`` (field drop) or ``"fixed"`` (guided load)
+``full_open_area_ratio``    -        Sp_max / S0, the full-open projected area over S0
+                                     [-] (default: the canopy model's, 0.420)
 ``projected_area``          Sp       projected canopy area [m^2]
 ``area_ratio``              a        Sp / Sp_max [-]
 ``inflow_ratio``            phi      net inflow velocity over system velocity [-]
@@ -68,6 +70,9 @@ class Conditions:
         tunnel); ``"free"`` lets gravity bend the path (Eqs. 3 and 14).
     altitude : float, optional
         Test altitude, kept for reports. [m]
+    full_open_area_ratio : float, optional
+        Sp_max / S0: the full-open projected area the test measured (or a design's),
+        over the nominal area; ``None`` takes the canopy model's (0.420 S0). [-]
     """
 
     nominal_diameter: float
@@ -82,6 +87,7 @@ class Conditions:
     drag_coefficient: float = DEFAULT_DRAG_COEFFICIENT
     trajectory: str = "free"
     altitude: float | None = None
+    full_open_area_ratio: float | None = None
 
     def __post_init__(self):
         positive = {
@@ -95,6 +101,8 @@ class Conditions:
             positive["filling_time"] = self.filling_time
         if self.suspension_line_length is not None:
             positive["suspension_line_length"] = self.suspension_line_length
+        if self.full_open_area_ratio is not None:
+            positive["full_open_area"] = self.full_open_area_ratio
         for name, value in positive.items():
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConditionsError(

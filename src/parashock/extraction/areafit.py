@@ -16,6 +16,24 @@ canopy; the fit is positive by construction; and the near-exponential early grow
 of a canopy is what the second-difference penalty leaves alone. ``scale="linear"``
 fits the area itself.
 
+Sparse film is the rule, so the spline never has more coefficients than half the
+frames it fits (:func:`coefficient_count`): with 5-8 frames it is a penalised cubic,
+whose effective degrees of freedom (the trace of its hat matrix) stay below the
+frame count, and the generalised cross-validation score is never evaluated where it
+degenerates (effective degrees of freedom within one of the frame count). Only
+samples that are exact, as the model's own records are, get a knot per sample; that
+is decided from the data by :func:`noise_level`, a regression with at least half its
+degrees of freedom left for the residual, never from the residual of an
+interpolating fit.
+
+The fill ends at ``break_at`` (T = 1), where the canopy reaches its full-open area
+and stops growing; the spline is constant beyond the break. Exact samples after it
+measure that level and enter the fit as measurements of Sp(1); film frames after it
+do not (a recorded t_f a few percent short puts still-rising frames there), and
+serve for the full-open area instead (:mod:`parashock.extraction.fullopen`). The slope at
+T = 1 is the left one, free: it is zero only where the frames before the break say
+the canopy had stopped growing.
+
 The area function and its derivative come from the spline itself, so that
 d(V/V_max)/dT is taken by the chain rule, never by differencing noisy samples.
 """
@@ -23,7 +41,7 @@ d(V/V_max)/dT is taken by the chain rule, never by differencing noisy samples.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import BSpline
@@ -31,12 +49,46 @@ from scipy.optimize import lsq_linear
 
 from parashock.exceptions import ExtractionError, FitError, FitWarning, OptionsError
 
-__all__ = ["AreaFit", "fit_area", "EXACT_SAMPLES_RMS", "GCV_PENALTY_WEIGHTS"]
+__all__ = [
+    "AreaFit",
+    "fit_area",
+    "noise_level",
+    "resample_fits",
+    "coefficient_count",
+    "EXACT_SAMPLES_RMS",
+    "GCV_PENALTY_WEIGHTS",
+    "MIN_FRAMES",
+    "MAX_INTERVALS",
+]
 
 EXACT_SAMPLES_RMS = 2e-3
-"""Below this RMS residual (of ln Sp) the area samples are taken as exact, not film:
-0.2 % of the area, well below the 1-5 % read error of film frames and well above the
-round-off of samples written with 5 significant digits (1e-5). [-]"""
+"""Below this noise level (of ln Sp, from :func:`noise_level`) the area samples are
+taken as exact, not film: 0.2 % of the area, well below the 1-5 % read error of film
+frames and well above the round-off of samples written with 5 significant digits
+(1e-5). [-]"""
+
+MIN_FRAMES = 4
+"""Fewest area samples up to the end of the fill that a fit takes: a cubic's four
+coefficients, held by the penalty. [-]"""
+
+MAX_INTERVALS = 30
+"""Most knot intervals of a film fit (40 for exact samples): the shape of a fill
+needs no more. [-]"""
+
+PENALTY_ORDER = 3
+"""Order of the differences of the coefficients that the penalty weighs: third
+differences, so that the penalty's null space is a quadratic in each piece and the
+slope (which the inflow function takes) is what it smooths. Measured on 30
+realistic records (seed 2026), median of the per-test worst phi error: 0.054 with
+third differences, 0.073 with second (both at 10 times the GCV penalty). [-]"""
+
+DERIVATIVE_SMOOTHING = 20.0
+"""The penalty is this many times the one generalised cross-validation picks for the
+area itself: the inflow function needs the area's slope, whose error GCV does not
+weigh, and a slope is best estimated with more smoothing than a value. Chosen on the
+32 realistic records of seed 2026 (median of the per-test worst phi error, 0.2 <= T
+<= 0.95: 0.063 at 5, 0.062 at 10, 0.058 at 20), checked on the 32 of seed 2027
+(0.049 at 5, 0.050 at 10 and at 20). [-]"""
 
 GCV_PENALTY_WEIGHTS = np.logspace(-10, 3, 40)
 """Penalty weights searched by generalised cross-validation, relative to
@@ -66,8 +118,20 @@ class AreaFit:
     domain : tuple of float
         T range of the spline.
     break_at : float or None
-        A T where the spline is only continuous (a kink is allowed): the end of the
-        fill, T = 1. The derivative there is the left limit.
+        The end of the fill (T = 1): the spline is constant beyond it, and the
+        derivative there is the left limit.
+    effective_dof : float
+        Effective degrees of freedom of the fit, trace of the hat matrix of the
+        penalised spline (of the free fit at the chosen penalty). [-]
+    noise : float
+        Noise of the samples, sqrt(RSS / (n - edf)) of the free fit at the penalty
+        cross-validation chose (the fit for the values; the smoother one kept for
+        the slope would count its bias as noise): relative (of ln Sp) for
+        ``scale="log"``, in m^2 for ``"linear"``.
+    exact : bool
+        Whether the samples were taken as exact (see :func:`noise_level`).
+    coefficients : int
+        B-spline coefficients of the fit.
     """
 
     spline: BSpline
@@ -78,70 +142,113 @@ class AreaFit:
     n_samples: int
     domain: tuple[float, float]
     break_at: float | None = None
+    effective_dof: float = float("nan")
+    noise: float = float("nan")
+    exact: bool = False
+    coefficients: int = 0
+    problem: dict | None = field(default=None, repr=False)
+
+    def _clamped(self, T):
+        t = np.asarray(T, dtype=float)
+        return t if self.break_at is None else np.minimum(t, self.break_at)
 
     def __call__(self, T):
-        """Sp(T). [m^2]"""
-        values = self.spline(np.asarray(T, dtype=float))
+        """Sp(T), constant beyond ``break_at``. [m^2]"""
+        values = self.spline(self._clamped(T))
         return np.exp(values) if self.scale == "log" else values
 
     def derivative(self, T):
-        """dSp/dT (the left limit at ``break_at``). [m^2]"""
+        """dSp/dT (the left limit at ``break_at``, zero beyond it). [m^2]"""
         t = np.asarray(T, dtype=float)
+        slope = self.spline.derivative()(self._clamped(t))
         if self.break_at is not None:
-            t = np.where(t == self.break_at, np.nextafter(self.break_at, -np.inf), t)
-        slope = self.spline.derivative()(t)
-        return np.exp(self.spline(t)) * slope if self.scale == "log" else slope
+            slope = np.where(t > self.break_at, 0.0, slope)
+        if self.scale == "log":
+            return np.exp(self.spline(self._clamped(t))) * slope
+        return slope
 
 
-def _basis(t_samples, lo, hi, intervals, break_at=None):
-    """Cubic B-splines on uniform knots, with an optional continuous-only joint.
-
-    Knots are uniform on [lo, hi], or on [lo, break_at] followed by one piece on
-    [break_at, hi] joined only continuously (a triple knot at break_at).
-    """
-    if break_at is None:
-        inner = np.linspace(lo, hi, intervals + 1)
-        knots = np.concatenate([[lo] * 3, inner, [hi] * 3])
-    else:
-        inner = np.linspace(lo, break_at, intervals + 1)
-        knots = np.concatenate([[lo] * 3, inner, [break_at] * 2, [hi] * 4])
-    n_coef = len(knots) - 4
+def _design(t_samples, lo, hi, intervals):
+    """Knots and design matrix of cubic B-splines on uniform knots over [lo, hi]."""
+    inner = np.linspace(lo, hi, intervals + 1)
+    knots = np.concatenate([[lo] * 3, inner, [hi] * 3])
     design = BSpline.design_matrix(np.clip(t_samples, lo, hi), knots, 3).toarray()
-    return knots, n_coef, design
+    return knots, design
 
 
-def _penalty(n_coef, joint=None):
-    """Second differences of the coefficients, none across a continuous-only joint."""
-    rows = np.diff(np.eye(n_coef), n=2, axis=0)
-    if joint is not None:
-        rows = np.delete(rows, joint - 1, axis=0)  # the row of (c[j-1], c[j], c[j+1])
-    return rows
+def coefficient_count(frames: int, exact: bool = False) -> int:
+    """Knot intervals for ``frames`` samples up to the end of the fill.
+
+    Film: coefficients (intervals + 3) at most half the frames, 1 to
+    :data:`MAX_INTERVALS` intervals; the penalty then takes the effective degrees
+    of freedom lower still. Exact samples: as many coefficients as samples up to
+    the break (those after it hold the end),
+    1 to 40 intervals.
+    """
+    if exact:
+        return int(np.clip(frames - 3, 1, 40))
+    return int(np.clip(frames // 2 - 3, 1, MAX_INTERVALS))
 
 
-def _free_spline(t, ys, lo, hi, intervals, smoothing, break_at=None):
-    """Penalised least-squares spline; the penalty by GCV unless ``smoothing`` is given."""
-    knots, n_coef, design = _basis(t, lo, hi, intervals, break_at)
+def noise_level(t, ys) -> float:
+    """Noise of samples about a smooth curve, from a regression that cannot interpolate.
+
+    An unpenalised cubic spline with at most half as many coefficients as samples
+    (so that half the degrees of freedom are the residual's); the noise is
+    sqrt(RSS / (n - p)). Exact samples of a smooth fill give the spline's
+    approximation error (1e-4 to 1e-3 of ln Sp for 20 or more frames); film gives
+    its read error. [same as ys]
+    """
     n = t.size
-    # the coefficient that is the spline's value at the joint (its basis is 1 there)
-    joint = None if break_at is None else intervals + 2
-    penalty = _penalty(n_coef, joint)
+    intervals = max(1, n // 2 - 3)
+    p = intervals + 3
+    if n - p < 2:
+        return float("inf")
+    _, design = _design(t, float(t.min()), float(t.max()), intervals)
+    coef, *_ = np.linalg.lstsq(design, ys, rcond=None)
+    rss = float(np.sum((design @ coef - ys) ** 2))
+    return float(np.sqrt(rss / (n - p)))
+
+
+def _free_spline(t, ys, lo, end, intervals, smoothing, at_end, factor=1.0):
+    """Penalised least-squares spline on [lo, end]; the penalty by GCV unless given.
+
+    ``at_end`` marks the samples after the break: they measure the spline's value
+    at ``end`` (their rows of the design are its basis there).
+    """
+    knots, design = _design(np.where(at_end, end, t), lo, end, intervals)
+    n_coef = design.shape[1]
+    n = t.size
+    penalty = np.diff(np.eye(n_coef), n=PENALTY_ORDER, axis=0)
     gram = design.T @ design
     pen = penalty.T @ penalty
-    unit = np.trace(gram) / np.trace(pen)
+    unit = np.trace(gram) / max(np.trace(pen), 1e-300)
+    rhs = design.T @ ys
 
     def solve(lam):
         lhs = gram + lam * unit * pen
-        coef = np.linalg.solve(lhs, design.T @ ys)
-        hat = np.trace(np.linalg.solve(lhs, gram))
+        try:
+            coef = np.linalg.solve(lhs, rhs)
+            hat = float(np.trace(np.linalg.solve(lhs, gram)))
+        except np.linalg.LinAlgError:
+            return np.inf, lam, None, float(n)
         rss = float(np.sum((design @ coef - ys) ** 2))
-        return n * rss / max(n - hat, 1e-9) ** 2, lam, coef, hat
+        # GCV degenerates as edf -> n (an interpolant scores 0/0): never chosen there
+        score = n * rss / (n - hat) ** 2 if hat <= n - 1 else np.inf
+        return score, lam, coef, hat
 
     if smoothing == "gcv":
-        score, lam, coef, hat = min(
-            (solve(lam) for lam in GCV_PENALTY_WEIGHTS), key=lambda r: r[0]
-        )
+        candidates = [solve(lam) for lam in GCV_PENALTY_WEIGHTS]
+        finite = [c for c in candidates if np.isfinite(c[0])]
+        score, lam, coef, hat = min(finite or candidates[-1:], key=lambda r: r[0])
+        noise = np.sqrt(np.sum((design @ coef - ys) ** 2) / max(n - hat, 1.0))
+        if factor != 1.0:
+            score, lam, coef, hat = solve(lam * factor)
     else:
         score, lam, coef, hat = solve(float(smoothing))
+        noise = np.sqrt(np.sum((design @ coef - ys) ** 2) / max(n - hat, 1.0))
+    if coef is None:
+        raise FitError("area fit failed: singular penalised least-squares problem")
     return {
         "knots": knots,
         "n_coef": n_coef,
@@ -151,6 +258,8 @@ def _free_spline(t, ys, lo, hi, intervals, smoothing, break_at=None):
         "lam": lam,
         "coef": coef,
         "score": score,
+        "edf": hat,
+        "noise": float(noise),
     }
 
 
@@ -179,22 +288,19 @@ def fit_area(
         variance estimated from the samples' second differences: then the data are
         not monotone (an overshoot) and the free fit is kept.
     smoothing : float or "gcv", optional
-        Penalty weight, or chosen by generalised cross-validation (default).
+        Penalty weight, or chosen by generalised cross-validation (default; for
+        film, times :data:`DERIVATIVE_SMOOTHING`).
     intervals : int, optional
-        Knot intervals of the spline (default: half the samples up to ``break_at``,
-        4 to 30; for exact samples, fitted so to better than
-        :data:`EXACT_SAMPLES_RMS`, one fewer than all the samples, 4 to 40).
+        Knot intervals of the spline up to ``break_at`` (default:
+        :func:`coefficient_count`).
     domain : tuple of float, optional
         T range of the spline (default: the samples' range).
     scale : {"log", "linear"}, optional
         Fit ln Sp (default) or Sp. Samples at or below zero are raised to 1e-4 of
         the largest area for the logarithm.
     break_at : float, optional
-        The end of the fill (T = 1), where the canopy stops growing. Film samples
-        are fitted up to it only. Exact samples (fitted to better than
-        :data:`EXACT_SAMPLES_RMS`) are fitted beyond it too, the spline breaking its
-        slope there: the samples after the fill then set the level at its end
-        without rounding off the corner.
+        The end of the fill (T = 1), where the canopy stops growing: the spline is
+        constant beyond it, and samples after it measure its value there.
 
     Returns
     -------
@@ -202,22 +308,45 @@ def fit_area(
 
     Raises
     ------
+    ExtractionError
+        Fewer than :data:`MIN_FRAMES` samples up to ``break_at``.
     FitError
-        Fewer than 5 samples, or a failed least-squares problem.
+        A failed least-squares problem.
     """
-    t, y = _finite_samples(T, projected_area)
+    t, y = np.asarray(T, dtype=float), np.asarray(projected_area, dtype=float)
+    keep = np.isfinite(t) & np.isfinite(y)
+    t, y = t[keep], y[keep]
     if scale not in ("log", "linear"):
         raise OptionsError(f"scale: expected 'log' or 'linear', found {scale!r}")
+    if t.size == 0:
+        raise ExtractionError(f"expected at least {MIN_FRAMES} area samples, found 0")
     lo, hi = domain if domain is not None else (float(t.min()), float(t.max()))
-    if break_at is not None and not lo < break_at < hi:
+    if break_at is not None and not lo < break_at <= hi:
         break_at = None
+    end = hi if break_at is None else break_at
+    at_end = t > end
+    frames = int(np.sum(~at_end))
+    if frames < MIN_FRAMES:
+        where = "" if break_at is None else f" up to T = {break_at:g}"
+        raise ExtractionError(
+            f"expected at least {MIN_FRAMES} area samples{where}, found {frames}"
+        )
     peak = float(np.max(np.abs(y))) or 1.0
     if scale == "log":
         ys = np.log(np.maximum(y, 1e-4 * peak) / peak)
     else:
         ys = y / peak
-    fit, keep, hi, break_at = _free_fit(t, ys, lo, hi, break_at, intervals, smoothing)
-    t, y, ys = t[keep], y[keep], ys[keep]
+    exact = noise_level(t[~at_end], ys[~at_end]) < EXACT_SAMPLES_RMS * (
+        1.0 if scale == "log" else float(np.median(np.abs(ys)))
+    )
+    if not exact:
+        # film: the frames after the break set Sp_max elsewhere, not the fit's end
+        # (a recorded t_f a few percent short puts still-rising frames there)
+        t, y, ys, at_end = t[~at_end], y[~at_end], ys[~at_end], at_end[~at_end]
+    count = intervals or coefficient_count(frames, exact)
+    # film: more smoothing than GCV's for the slope; exact samples: GCV's own
+    factor = 1.0 if exact else DERIVATIVE_SMOOTHING
+    fit = _free_spline(t, ys, lo, end, count, smoothing, at_end, factor)
     coef, use_monotone = fit["coef"], False
     if monotone is True or monotone == "auto":
         coef, use_monotone = _monotone_fit(fit, t, ys, scale, force=monotone is True)
@@ -225,50 +354,86 @@ def fit_area(
         spline = BSpline(fit["knots"], coef + np.log(peak), 3, extrapolate=True)
     else:
         spline = BSpline(fit["knots"], coef * peak, 3, extrapolate=True)
-    lam = float(fit["lam"])
-    result = AreaFit(spline, scale, use_monotone, lam, 0.0, t.size, (lo, hi), break_at)
+    n = t.size
+    edf = float(fit["edf"])
+    fitted_ys = fit["design"] @ coef
+    noise = fit["noise"]
+    result = AreaFit(
+        spline,
+        scale,
+        use_monotone,
+        float(fit["lam"]),
+        0.0,
+        n,
+        (lo, hi),
+        break_at,
+        effective_dof=edf,
+        noise=noise if scale == "log" else noise * peak,
+        exact=bool(exact),
+        coefficients=int(fit["n_coef"]),
+        problem={
+            "t": t,
+            "ys": ys,
+            "fitted": fitted_ys,
+            "peak": peak,
+            "fit": fit,
+            "monotone": use_monotone,
+        },
+    )
     result.residual_rms = float(np.sqrt(np.mean((result(t) - y) ** 2)))
     return result
 
 
-def _finite_samples(T, projected_area):
-    """The finite samples (at least 5), as float arrays."""
-    t = np.asarray(T, dtype=float)
-    y = np.asarray(projected_area, dtype=float)
-    keep = np.isfinite(t) & np.isfinite(y)
-    t, y = t[keep], y[keep]
-    if t.size < 5:
-        raise ExtractionError(f"expected at least 5 projected-area samples, found {t.size}")
-    return t, y
+def resample_fits(area_fit: AreaFit, rng, resamples: int):
+    """Refits of the area from resampled residuals (a residual bootstrap).
 
-
-def _free_fit(t, ys, lo, hi, break_at, intervals, smoothing):
-    """The penalised spline without the monotone constraint, film or exact samples.
-
-    Film samples are fitted up to the break only, with half as many knot intervals
-    as samples. Samples fitted so to better than :data:`EXACT_SAMPLES_RMS` are exact
-    (made by a model, with an exact t_f): then nearly one interval per sample (with
-    noise, GCV would let that many knots interpolate it), and the spline breaks its
-    slope at ``break_at``, the samples beyond setting the level there.
+    The data are the fitted values plus the fit's residuals drawn frame by frame
+    with replacement (film reading errors are independent), scaled by
+    sqrt(n / (n - edf)). Each is refitted as the fit was: same knots and penalty
+    weight, the monotone constraint if the fit had it. The refits' spread is the
+    fit's noise; its smoothing bias is not in it.
 
     Returns
     -------
     tuple
-        ``(fit, keep, hi, break_at)``: the spline's arrays (see
-        :func:`_free_spline`), the mask of the samples it fits, its upper end and
-        its break (``None`` for film).
+        ``(refits, reference)``: a list of :class:`AreaFit` and the fit itself.
     """
+    prob = area_fit.problem
+    fit, t = prob["fit"], prob["t"]
+    design = fit["design"]
+    residual = prob["ys"] - prob["fitted"]
     n = t.size
-    upto = np.ones(n, dtype=bool) if break_at is None else t <= break_at
-    end = hi if break_at is None else break_at
-    count = intervals or int(np.clip(int(upto.sum()) // 2, 4, 30))
-    fit = _free_spline(t[upto], ys[upto], lo, end, count, smoothing)
-    residual = np.sqrt(np.mean((fit["design"] @ fit["coef"] - ys[upto]) ** 2))
-    if residual < EXACT_SAMPLES_RMS:
-        count = intervals or int(np.clip(n - 3, 4, 40))
-        fit = _free_spline(t, ys, lo, hi, count, smoothing, break_at)
-        return fit, np.ones(n, dtype=bool), hi, break_at
-    return fit, upto, end, None
+    inflate = np.sqrt(n / max(n - area_fit.effective_dof, 1.0))
+    draws = prob["fitted"] + inflate * rng.choice(
+        residual, size=(resamples, n), replace=True
+    )
+    pen = fit["penalty"].T @ fit["penalty"]
+    lhs = design.T @ design + fit["lam"] * fit["unit"] * pen
+    free = np.linalg.solve(lhs, design.T @ draws.T).T
+    shift = np.log(prob["peak"]) if area_fit.scale == "log" else 0.0
+    scale = 1.0 if area_fit.scale == "log" else prob["peak"]
+
+    def as_fit(coef):
+        spline = BSpline(fit["knots"], coef * scale + shift, 3, extrapolate=True)
+        return AreaFit(
+            spline,
+            area_fit.scale,
+            area_fit.monotone,
+            area_fit.smoothing,
+            area_fit.residual_rms,
+            n,
+            area_fit.domain,
+            area_fit.break_at,
+        )
+
+    out = []
+    for b in range(resamples):
+        if prob["monotone"]:
+            coef, _ = _monotone_fit(fit, t, draws[b], area_fit.scale, force=True)
+        else:
+            coef = free[b]
+        out.append(as_fit(coef))
+    return out, area_fit
 
 
 def _monotone_fit(fit, t, ys, scale, *, force):
@@ -304,9 +469,11 @@ def _monotone_fit(fit, t, ys, scale, *, force):
     mono_rss = float(np.sum((design @ mono_coef - ys) ** 2))
     second = np.diff(ys[np.argsort(t)], 2)
     noise2 = float(np.sum(second**2) / (6 * max(second.size, 1)))
-    if force or mono_rss <= n * (3 * noise2 + 1e-6):
+    free_rss = float(np.sum((design @ fit["coef"] - ys) ** 2))
+    # monotony costs no more misfit than noise explains (both fits equally smooth)
+    if force or mono_rss <= free_rss + n * (2 * noise2 + 1e-6):
         return mono_coef, True
-    free_rms = float(np.sqrt(np.sum((design @ fit["coef"] - ys) ** 2) / n))
+    free_rms = float(np.sqrt(free_rss / n))
     what = "ln Sp" if scale == "log" else "Sp / Sp_peak"
     warnings.warn(
         f"area samples are not monotone (RMS of {what}: {np.sqrt(mono_rss / n):.3g} "

@@ -9,17 +9,38 @@ option. The fit has an exact antiderivative, used by the impulse equation (Eq. 7
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import Chebyshev
 from numpy.polynomial.chebyshev import chebvander
 
-from parashock.exceptions import ExtractionError, FitError, OptionsError
+from parashock.exceptions import ExtractionError, FitError, FitWarning, OptionsError
 
-__all__ = ["ForceFit", "fit_force", "DEGREE_CRITERIA"]
+__all__ = ["ForceFit", "fit_force", "degree_cap", "DEGREE_CRITERIA", "DEGREE_LIMIT"]
 
 DEGREE_CRITERIA = ("bic", "aic", "cv")
+
+SAMPLES_PER_COEFFICIENT = 8
+"""The first degree cap leaves this many samples per coefficient. [-]"""
+
+DEGREE_LIMIT = 60
+"""Highest degree ever tried: the Chebyshev fit is well conditioned there, and a fill
+needs no finer detail than 1/60 of t_f (the line oscillations of a two-body
+opening, sampled at 500 Hz or more, have 5-20 cycles per fill). [-]"""
+
+
+def degree_cap(n_samples: int) -> int:
+    """The first degree cap for ``n_samples`` samples over the fill.
+
+    One coefficient per :data:`SAMPLES_PER_COEFFICIENT` samples, from 10 to 30:
+    a 0.2 s fill at 500 Hz (100 samples) is capped at 12, a 1 s fill at 1 kHz at 30.
+    When the criterion's best degree is this cap the search widens (by half, up
+    to :data:`DEGREE_LIMIT` and three samples per coefficient): the cap follows
+    the record, not a constant.
+    """
+    return int(np.clip(n_samples // SAMPLES_PER_COEFFICIENT, 10, 30))
 
 
 @dataclass
@@ -42,6 +63,11 @@ class ForceFit:
         Samples fitted.
     domain : tuple of float
         T range of the samples fitted.
+    cap : int
+        Highest degree tried (the fixed degree for ``"fixed"``).
+    at_cap : bool
+        Whether the criterion chose the cap: the history may hold more detail than
+        the degrees tried resolve.
     """
 
     polynomial: Chebyshev
@@ -51,6 +77,8 @@ class ForceFit:
     n_samples: int
     domain: tuple[float, float]
     scores: dict[int, float] = field(default_factory=dict)
+    cap: int = 0
+    at_cap: bool = False
 
     def __call__(self, T):
         """F(T). [N]"""
@@ -127,7 +155,7 @@ def fit_force(
     degree: int | str = "bic",
     *,
     min_degree: int = 2,
-    max_degree: int = 20,
+    max_degree: int | str = "auto",
     folds: int = 5,
     domain: tuple[float, float] | None = None,
 ) -> ForceFit:
@@ -143,9 +171,14 @@ def fit_force(
         A fixed degree, or how to choose it from the data: Bayesian or Akaike
         information criterion, or ``folds``-fold cross-validation (interleaved
         folds, deterministic).
-    min_degree, max_degree : int, optional
-        Bounds of the degree search (``max_degree`` is also capped so that there
-        are at least three samples per coefficient).
+    min_degree : int, optional
+        Lowest degree tried.
+    max_degree : int or "auto", optional
+        Highest degree tried; ``"auto"`` (default): :func:`degree_cap` of the
+        sample count, widened while the criterion's best degree is the cap. Either
+        way at most three samples per coefficient. A best degree at the final cap
+        is reported (``at_cap``) and warned of
+        (:class:`~parashock.exceptions.FitWarning`).
     folds : int, optional
         Folds of the cross-validation.
     domain : tuple of float, optional
@@ -174,17 +207,51 @@ def fit_force(
                 f"expected more than {degree + 1} force samples, found {n}"
             )
         poly, _ = _NestedFits(t, f, int(degree), domain).fit(int(degree))
-        return ForceFit(poly, int(degree), _rms(poly, t, f), "fixed", n, domain)
+        return ForceFit(
+            poly, int(degree), _rms(poly, t, f), "fixed", n, domain, cap=int(degree)
+        )
     if degree not in DEGREE_CRITERIA:
         raise OptionsError(
             f"degree: expected an integer or one of {DEGREE_CRITERIA}, found {degree!r}"
         )
-    top = min(max_degree, n // 3 - 1)
+    most = n // 3 - 1
+    adaptive = max_degree == "auto"
+    if adaptive:
+        top, limit = min(degree_cap(n), most), min(DEGREE_LIMIT, most)
+    elif isinstance(max_degree, int | np.integer):
+        top = limit = min(int(max_degree), most)
+    else:
+        raise OptionsError(
+            f"max_degree: expected an integer or 'auto', found {max_degree!r}"
+        )
     if top < min_degree:
         raise ExtractionError(
             f"expected at least {3 * (min_degree + 1)} force samples to choose a degree, "
             f"found {n}"
         )
+    while True:
+        best, fits, scores = _choose_degree(t, f, degree, min_degree, top, folds, domain)
+        at_cap = best == top
+        if not at_cap or top >= limit:
+            break
+        top = min(limit, top + max(top // 2, 1))
+    poly = fits[best][0]
+    if at_cap:
+        warnings.warn(
+            f"force fit: {degree.upper()} chose the highest degree tried ({top}, "
+            f"{n} samples); the history holds detail a polynomial of that degree "
+            "does not resolve",
+            FitWarning,
+            stacklevel=3,
+        )
+    return ForceFit(
+        poly, best, _rms(poly, t, f), degree, n, domain, scores, cap=top, at_cap=at_cap
+    )
+
+
+def _choose_degree(t, f, degree, min_degree, top, folds, domain):
+    """Every degree's fit up to ``top`` and the criterion's choice among them."""
+    n = t.size
     nested = _NestedFits(t, f, top, domain)
     fits = {deg: nested.fit(deg) for deg in range(min_degree, top + 1)}
     if degree == "cv":
@@ -195,9 +262,7 @@ def fit_force(
             deg: n * np.log(max(rss, np.finfo(float).tiny) / n) + penalty * (deg + 1)
             for deg, (_, rss) in fits.items()
         }
-    best = min(scores, key=scores.get)
-    poly = fits[best][0]
-    return ForceFit(poly, best, _rms(poly, t, f), degree, n, domain, scores)
+    return min(scores, key=scores.get), fits, scores
 
 
 def _cross_validation_scores(t, f, top, min_degree, folds, domain) -> dict[int, float]:

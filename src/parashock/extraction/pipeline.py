@@ -29,28 +29,22 @@ from parashock.exceptions import (
     GeometryDomainError,
     OptionsError,
 )
-from parashock.extraction.areafit import AreaFit, fit_area
+from parashock.extraction.areafit import MIN_FRAMES, AreaFit, fit_area
 from parashock.extraction.forcefit import ForceFit, fit_force
 from parashock.extraction.inflow import blend_initial, inflow_ratio
 from parashock.extraction.velocity import VelocityHistory, impulse_velocity
 from parashock.functions import InputFunctions
 from parashock.io.record_csv import TestRecord
 from parashock.options import ModelOptions
-from parashock.physics.geometry import CanopyGeometry
+from parashock.physics.geometry import CanopyGeometry, get_cap
 
 __all__ = [
     "ExtractionResult",
     "extract",
+    "extract_many",
     "DEFAULT_GRID",
     "EXTRACTION_COLUMNS",
-    "AREA_AFTER_FILL",
 ]
-
-AREA_AFTER_FILL = 0.25
-"""Area samples up to T = 1 + this join the area fit (beyond the break at T = 1):
-the first quarter of t_f after the fill, where the canopy breathes about its
-full-open area, sets the level at T = 1 from 5-15 more film frames; later frames
-(overinflation, oscillation) would pull it. [-]"""
 
 DEFAULT_GRID = np.round(np.linspace(0.0, 1.0, 101), 12)
 """The default grid of T: 0 to 1 by 0.01."""
@@ -125,13 +119,27 @@ class ExtractionResult:
             "force_fit_criterion": self.force_fit.criterion,
             "force_fit_rms": self.force_fit.residual_rms,
             "force_fit_samples": self.force_fit.n_samples,
+            "force_fit_cap": self.force_fit.cap,
+            "force_fit_at_cap": self.force_fit.at_cap,
             "area_fit_rms": self.area_fit.residual_rms,
             "area_fit_samples": self.area_fit.n_samples,
+            "area_fit_edf": self.area_fit.effective_dof,
+            "area_fit_noise": self.area_fit.noise,
+            "area_fit_exact": self.area_fit.exact,
             "area_fit_monotone": self.area_fit.monotone,
+            "full_open_area_ratio": self.settings["full_open_area_ratio"],
+            "full_open_area_source": self.settings["full_open_area_source"],
             "area_at_fill": float(self.area_fit(1.0)),
             "velocity_method": self.velocity.method,
             "blend_below": self.blend_below,
         }
+
+
+def full_open_ratio(conditions, options: ModelOptions) -> float:
+    """Sp_max/S0 of a test: its own (header or film), else the canopy model's. [-]"""
+    if conditions.full_open_area_ratio is not None:
+        return float(conditions.full_open_area_ratio)
+    return float(get_cap(options.cap).full_area_ratio)
 
 
 def _label(record: TestRecord) -> str:
@@ -148,20 +156,29 @@ def _area_samples(record: TestRecord, tf: float, max_start: float):
         )
     T = t / tf
     t, sp, T = t[T >= 0], sp[T >= 0], T[T >= 0]  # pre-trigger frames: not the fill
+    frames = int(np.sum(T <= 1.0))
+    if frames < MIN_FRAMES:
+        raise ExtractionError(
+            f"{_label(record)}: expected at least {MIN_FRAMES} film frames from T = 0 "
+            f"to T = 1 (t_f = {tf:.4g} s), found {frames}"
+        )
     if T.size == 0 or T.max() < 1.0:
         raise ExtractionError(
             f"{_label(record)}: expected area samples up to "
             f"T = 1 (t = t_f = {tf:.4g} s), found the last at T = "
             f"{T.max() if T.size else float('nan'):.3g}"
         )
-    if T.min() > max_start:
+    # sparse film: the first frame may come up to a frame and a half after T = 0
+    start = max(max_start, 1.5 * float(np.median(np.diff(T)))) if T.size > 1 else max_start
+    if T.min() > start:
         raise ExtractionError(
             f"{_label(record)}: expected area samples from "
-            f"T <= {max_start:g}, found the first at T = {T.min():.3g}"
+            f"T <= {start:.3g}, found the first at T = {T.min():.3g}"
         )
-    # the fill ends at T = 1, where the growth stops: the fit breaks its slope there
-    # and takes the frames of the next quarter of t_f to set the level at T = 1
-    keep = T <= 1.0 + AREA_AFTER_FILL
+    # the fill ends at T = 1: the fit takes the frames up to it, and exact samples
+    # of the next quarter of t_f to set its level there (film frames after T = 1
+    # give the full-open area instead: fit_area leaves them out)
+    keep = T <= 1.25
     return T[keep], sp[keep]
 
 
@@ -311,12 +328,16 @@ def extract(
     *,
     grid=None,
     force_degree: int | str = "bic",
-    max_degree: int = 20,
+    max_degree: int | str = "auto",
     velocity: str = "load_equation",
     area_monotone: bool | str = "auto",
     blend_below: float = 0.15,
     options: ModelOptions | None = None,
     max_area_start: float = 0.05,
+    bands: bool = False,
+    band_level: float = 0.9,
+    resamples: int = 200,
+    method: str | None = None,
 ) -> ExtractionResult:
     """Extract the area and inflow functions of one test record (Section III).
 
@@ -333,8 +354,10 @@ def extract(
         Grid of T from 0 to 1 (default 0 to 1 by 0.01).
     force_degree : int or {"bic", "aic", "cv"}, optional
         Polynomial degree of the force fit, or the rule that chooses it.
-    max_degree : int, optional
-        Largest degree tried.
+    max_degree : int or "auto", optional
+        Largest degree tried; ``"auto"`` (default) follows the sample count and
+        widens while the criterion sits at the cap
+        (:func:`~parashock.extraction.forcefit.fit_force`).
     velocity : {"load_equation", "paper_eq7"}, optional
         How v(T) follows from the force (see :mod:`parashock.extraction.velocity`).
     area_monotone : {"auto", True, False}, optional
@@ -345,7 +368,21 @@ def extract(
         The canopy model (cap, apparent mass, T_0 rule, gravity) shared with the
         forward solver.
     max_area_start : float, optional
-        Latest T of the first area sample.
+        Latest T of the first area sample (or a frame and a half, if later).
+    bands : bool, optional
+        Add the bootstrap bands of a(T), v/v_s and phi(T) at ``band_level``
+        (columns ``<name>_low`` and ``<name>_high``; see
+        :mod:`parashock.extraction.bands`).
+    band_level : float, optional
+        Level of the bands. [-]
+    resamples : int, optional
+        Bootstrap resamples of the bands.
+    method : {"paper", "joint"}, optional
+        ``"paper"``: the paper's steps above. ``"joint"``: those, then the test's
+        continuity model fitted to its force history and film together
+        (:func:`~parashock.extraction.joint.joint_extract`); its bands come from
+        the fit's covariance. Default:
+        :data:`~parashock.extraction.joint.DEFAULT_EXTRACTION` (``"joint"``).
 
     Returns
     -------
@@ -363,6 +400,10 @@ def extract(
        with experimentally established input functions", Journal of Aircraft,
        15(2), 1978, Section III.
     """
+    from parashock.extraction.joint import DEFAULT_EXTRACTION
+
+    method = DEFAULT_EXTRACTION if method is None else method
+    _check_method(method, bands, band_level)
     options = options or ModelOptions()
     c = record.conditions
     label = _label(record)
@@ -384,7 +425,10 @@ def extract(
         )
     except ExtractionError as exc:
         raise ExtractionError(f"{label}: {exc}") from None
-    geometry = CanopyGeometry(c.nominal_diameter, c.line_length, options.cap)
+    full_open = full_open_ratio(c, options)
+    geometry = CanopyGeometry(
+        c.nominal_diameter, c.line_length, options.cap, full_area_ratio=full_open
+    )
     a, d, s_in, volume, volume_rate, phi = _canopy_and_inflow(
         v_grid, vel.velocity, area, area_rate, geometry, c, tf, label
     )
@@ -406,7 +450,7 @@ def extract(
             "blended": blended,
         }
     )
-    return ExtractionResult(
+    result = ExtractionResult(
         test_id=record.test_id,
         record=record,
         table=table,
@@ -421,5 +465,93 @@ def extract(
             "velocity": velocity,
             "area_monotone": area_monotone,
             "filling_time": tf,
+            "full_open_area_ratio": full_open,
+            "full_open_area_source": record.full_open_area_source,
+            "max_area_start": max_area_start,
+            "extraction": "paper",
         },
     )
+    return _finish([result], method, bands, band_level, resamples, "raise")[0]
+
+
+def _finish(results, method, bands, band_level, resamples, errors):
+    """The paper extractions ``results`` through the joint fit and the bands."""
+    if method == "joint":
+        from parashock.extraction.joint import joint_extract_many
+
+        good = [k for k, r in enumerate(results) if not isinstance(r, Exception)]
+        fitted = joint_extract_many(
+            [results[k] for k in good], level=band_level if bands else None, errors=errors
+        )
+        results = list(results)
+        for k, r in zip(good, fitted, strict=True):
+            results[k] = r
+    elif bands:
+        from parashock.extraction.bands import extraction_bands
+
+        for result in results:
+            if isinstance(result, Exception):
+                continue
+            for name, values in extraction_bands(
+                result, level=band_level, resamples=resamples
+            ).items():
+                result.table[name] = values
+    for result in results:
+        if bands and not isinstance(result, Exception):
+            result.settings["band_level"] = band_level
+    return results
+
+
+def extract_many(records, *, errors: str = "raise", method: str | None = None, **settings):
+    """:func:`extract` of many records; the joint fits solved together.
+
+    The paper's steps run record by record; the joint fits of all the records run in
+    lockstep (:func:`~parashock.extraction.joint.joint_extract_many`), so that the
+    43 records of the shipped dataset take about as long as one. Each record's
+    result is the one :func:`extract` gives it alone.
+
+    Parameters
+    ----------
+    records : sequence of TestRecord
+    errors : {"raise", "report"}, optional
+        A record that cannot be extracted: raise its error, or put the
+        :class:`~parashock.exceptions.ExtractionError` (or input error) in its place.
+    method : {"paper", "joint"}, optional
+        As for :func:`extract`.
+    **settings
+        The other keywords of :func:`extract`.
+
+    Returns
+    -------
+    list
+        An :class:`ExtractionResult` (or, with ``errors="report"``, an exception) per
+        record.
+    """
+    from parashock.exceptions import InputError
+    from parashock.extraction.joint import DEFAULT_EXTRACTION
+
+    method = DEFAULT_EXTRACTION if method is None else method
+    bands = settings.pop("bands", False)
+    band_level = settings.pop("band_level", 0.9)
+    resamples = settings.pop("resamples", 200)
+    results = []
+    for record in records:
+        try:
+            results.append(extract(record, method="paper", **settings))
+        except (ExtractionError, InputError) as exc:
+            if errors == "raise":
+                raise
+            results.append(exc)
+    _check_method(method, bands, band_level)
+    return _finish(results, method, bands, band_level, resamples, errors)
+
+
+def _check_method(method, bands, band_level):
+    from parashock.extraction.joint import EXTRACTION_METHODS
+
+    if method not in EXTRACTION_METHODS:
+        raise OptionsError(
+            f"method: expected one of {', '.join(EXTRACTION_METHODS)}, found {method!r}"
+        )
+    if bands and not 0 < band_level < 1:
+        raise OptionsError(f"band_level: expected a level in (0, 1), found {band_level}")

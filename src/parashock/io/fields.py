@@ -21,6 +21,10 @@ from parashock.units import STANDARD_GRAVITY, parse_number_and_unit, to_si
 
 __all__ = [
     "QUANTITY_FIELDS",
+    "FULL_OPEN_AREA_FIELD",
+    "FULL_OPEN_AREA_PLAUSIBLE",
+    "read_full_open_area",
+    "warn_full_open_area",
     "TEXT_FIELDS",
     "REQUIRED_FIELDS",
     "conditions_from_fields",
@@ -45,6 +49,14 @@ QUANTITY_FIELDS: dict[str, str] = {
     "max_force": "force",
     "peak_time": "time",
 }
+
+FULL_OPEN_AREA_FIELD = "full_open_area"
+"""Header key of the full-open projected area Sp_max: a ratio of S0 (``0.44``,
+``0.44 S0``) or an area (``258 ft^2``)."""
+
+FULL_OPEN_AREA_PLAUSIBLE = (0.30, 0.55)
+"""Range of Sp_max/S0 of solid flat circular canopies, measured or stated; outside
+it a :class:`~parashock.exceptions.PlausibilityWarning` names the test. [-]"""
 
 #: Header keys holding free text.
 TEXT_FIELDS = ("test_id", "parachute", "source", "notes", "trajectory")
@@ -125,6 +137,61 @@ def read_quantity(
             line=line,
         )
     return value
+
+
+def read_full_open_area(
+    fields: dict[str, str],
+    nominal_diameter: float,
+    *,
+    source: str | None = None,
+    lines: dict[str, int] | None = None,
+) -> float | None:
+    """The ``full_open_area`` field as Sp_max/S0, or ``None`` when absent. [-]
+
+    A plain number (optionally followed by ``S0``) is the ratio to the nominal area;
+    a number with an area unit is Sp_max itself.
+    """
+    text = (fields.get(FULL_OPEN_AREA_FIELD) or "").strip()
+    if not text:
+        return None
+    line = None if lines is None else lines.get(FULL_OPEN_AREA_FIELD)
+    where = {"field": FULL_OPEN_AREA_FIELD, "source": source, "line": line}
+    bare = text
+    for suffix in ("S0", "S_0", "s0"):
+        if bare.endswith(suffix):
+            bare = bare[: -len(suffix)].strip()
+            break
+    try:
+        number, _ = parse_number_and_unit(bare, "dimensionless", **where)
+        ratio = float(number)
+    except InputError:
+        try:
+            number, unit = parse_number_and_unit(text, "area", **where)
+        except InputError:
+            raise ValueRangeError(
+                f"expected a ratio of S0 (0.44) or an area (258 ft^2), found '{text}'",
+                **where,
+            ) from None
+        ratio = float(to_si(number, unit, "area")) / (math.pi * nominal_diameter**2 / 4)
+    if not (math.isfinite(ratio) and ratio > 0):
+        raise ValueRangeError(f"expected a positive area, found '{text}'", **where)
+    return ratio
+
+
+def warn_full_open_area(ratio: float, what: str, stacklevel: int = 3) -> None:
+    """Warn when Sp_max/S0 is outside :data:`FULL_OPEN_AREA_PLAUSIBLE`."""
+    import warnings
+
+    from parashock.exceptions import PlausibilityWarning
+
+    low, high = FULL_OPEN_AREA_PLAUSIBLE
+    if not low <= ratio <= high:
+        warnings.warn(
+            f"{what}: full-open area Sp_max/S0 = {ratio:.3f} is outside the plausible "
+            f"range {low:.2f}-{high:.2f} of solid flat circular canopies",
+            PlausibilityWarning,
+            stacklevel=stacklevel,
+        )
 
 
 def conditions_from_fields(
@@ -233,9 +300,13 @@ def conditions_from_fields(
     drag = q("drag_coefficient")
     if drag is not None:
         options["drag_coefficient"] = drag
+    diameter = q("nominal_diameter")
+    options["full_open_area_ratio"] = read_full_open_area(
+        fields, diameter, source=source, lines=lines
+    )
     try:
         conditions = Conditions(
-            nominal_diameter=q("nominal_diameter"),
+            nominal_diameter=diameter,
             suspended_mass=mass,
             snatch_velocity=q("snatch_velocity"),
             air_density=density,
@@ -249,6 +320,21 @@ def conditions_from_fields(
     except InputError as exc:  # pragma: no cover - defensive: keep the location
         raise exc.located(source or "") from None
     warn_implausible(conditions, source=source, lines=lines)
+    if conditions.full_open_area_ratio is not None:
+        from parashock.physics.geometry import max_full_area_ratio
+
+        top = max_full_area_ratio("ellipsoidal")
+        if conditions.full_open_area_ratio > top:
+            line = None if lines is None else lines.get(FULL_OPEN_AREA_FIELD)
+            raise ValueRangeError(
+                f"expected Sp_max/S0 of at most {top:.3f} (the canopy model's cloth "
+                f"limit), found {conditions.full_open_area_ratio:.4g}",
+                field=FULL_OPEN_AREA_FIELD,
+                source=source,
+                line=line,
+            )
+        label = fields.get("test_id") or source or "case"
+        warn_full_open_area(conditions.full_open_area_ratio, f"'{label}'", stacklevel=3)
     return conditions
 
 
@@ -280,7 +366,8 @@ def warn_implausible(conditions, *, source=None, lines=None) -> None:
     from parashock.exceptions import PlausibilityWarning
 
     c = conditions
-    drag_area = c.drag_coefficient * 0.420 * math.pi * c.nominal_diameter**2 / 4
+    ratio = 0.420 if c.full_open_area_ratio is None else c.full_open_area_ratio
+    drag_area = c.drag_coefficient * ratio * math.pi * c.nominal_diameter**2 / 4
     values = {
         "nominal_diameter": c.nominal_diameter,
         "snatch_velocity": c.snatch_velocity,

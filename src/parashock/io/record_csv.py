@@ -77,7 +77,9 @@ class TestRecord:
     labels : dict of str to str
         Name of each column as written in the source (before the unit).
     conditions : Conditions
-        The test conditions in SI.
+        The test conditions in SI. Their ``full_open_area_ratio`` is the header's
+        ``full_open_area``, else the film's full-open plateau (see
+        :mod:`parashock.extraction.fullopen`), else ``None`` (the model's 0.420).
     source : str or None
         The file the record was read from.
     """
@@ -115,7 +117,30 @@ class TestRecord:
         """
         lines = lines or {}
         conditions = conditions_from_fields(header, source=source, lines=lines)
-        return cls(header, table, units, labels, conditions, source, lines)
+        record = cls(header, table, units, labels, conditions, source, lines)
+        return record.with_measured_full_open_area()
+
+    def with_measured_full_open_area(self) -> TestRecord:
+        """The record with the film's full-open area in its conditions (if measured).
+
+        A measured Sp_max/S0 outside the plausible range warns, naming the test.
+        """
+        from parashock.extraction.fullopen import full_open_area_ratio
+        from parashock.io.fields import warn_full_open_area
+
+        ratio, source = full_open_area_ratio(self)
+        if source != "film":
+            return self
+        warn_full_open_area(ratio, f"record '{self.test_id}' ({self.source}), film")
+        self.conditions = self.conditions.replace(full_open_area_ratio=ratio)
+        return self
+
+    @property
+    def full_open_area_source(self) -> str:
+        """Where the conditions' Sp_max came from: header, film or model."""
+        from parashock.extraction.fullopen import full_open_area_ratio
+
+        return full_open_area_ratio(self)[1]
 
     @property
     def test_id(self) -> str:

@@ -114,14 +114,29 @@ def format_extraction(result, units: str = "imperial") -> str:
         "force_fit_criterion": diag["force_fit_criterion"],
         "force_fit_rms": quantity_text(diag["force_fit_rms"], "force", units),
         "force_fit_samples": str(diag["force_fit_samples"]),
+        "force_fit_cap": str(diag["force_fit_cap"]),
+        "force_fit_at_cap": "true" if diag["force_fit_at_cap"] else "false",
         "area_fit_rms": quantity_text(diag["area_fit_rms"], "area", units),
         "area_fit_samples": str(diag["area_fit_samples"]),
+        "area_fit_edf": f"{diag['area_fit_edf']:.3g}",
+        "area_fit_noise": f"{diag['area_fit_noise']:.3g}",
+        "area_fit_exact": "true" if diag["area_fit_exact"] else "false",
         "area_fit_monotone": "true" if diag["area_fit_monotone"] else "false",
+        "full_open_area_ratio": f"{diag['full_open_area_ratio']:.4f}",
+        "full_open_area_source": diag["full_open_area_source"],
+        "extraction": result.settings.get("extraction", "paper"),
         "area_at_fill": quantity_text(diag["area_at_fill"], "area", units),
         "velocity_method": diag["velocity_method"],
         "blend_below": f"{diag['blend_below']:g}",
         "cap": result.options.cap,
     }
+    if "band_level" in result.settings:
+        header["band_level"] = f"{result.settings['band_level']:g}"
+    if result.settings.get("extraction") == "joint":
+        header["joint_filling_time"] = quantity_text(
+            result.settings["joint_filling_time"], "time", units
+        )
+        header["joint_drag_factor"] = f"{result.settings['joint_drag_factor']:.4f}"
     columns = {
         "T": table["T"].to_numpy(),
         f"force [{u['force']}]": from_si(table["force"].to_numpy(), u["force"], "force"),
@@ -135,7 +150,21 @@ def format_extraction(result, units: str = "imperial") -> str:
         "inflow_ratio": table["inflow_ratio"].to_numpy(),
         "blended": table["blended"].to_numpy(),
     }
+    for name in BAND_COLUMNS:
+        if name in table:
+            columns[name] = table[name].to_numpy()
     return format_table("extraction", header, columns)
+
+
+#: Band columns an extraction table carries when its bands were computed.
+BAND_COLUMNS = (
+    "area_ratio_low",
+    "area_ratio_high",
+    "velocity_ratio_low",
+    "velocity_ratio_high",
+    "inflow_ratio_low",
+    "inflow_ratio_high",
+)
 
 
 def format_history(result, units: str = "imperial", extra: dict | None = None) -> str:

@@ -30,9 +30,9 @@ from functools import cached_property
 import numpy as np
 
 from parashock.conditions import Conditions
-from parashock.exceptions import ConditionsError
+from parashock.exceptions import ConditionsError, GeometryDomainError
 from parashock.options import ModelOptions
-from parashock.physics.geometry import CanopyGeometry
+from parashock.physics.geometry import CanopyGeometry, get_cap
 from parashock.physics.masses import added_masses
 from parashock.units import STANDARD_GRAVITY
 
@@ -143,9 +143,22 @@ class Cases:
         def arr(name):
             return np.array([getattr(c, name) for c in conditions], dtype=float)
 
-        geometry = CanopyGeometry(
-            arr("nominal_diameter"), arr("line_length"), cap=options.cap
+        cap = get_cap(options.cap)
+        full = np.array(
+            [
+                cap.full_area_ratio
+                if c.full_open_area_ratio is None
+                else c.full_open_area_ratio
+                for c in conditions
+            ],
+            dtype=float,
         )
+        try:
+            geometry = CanopyGeometry(
+                arr("nominal_diameter"), arr("line_length"), cap=cap, full_area_ratio=full
+            )
+        except GeometryDomainError as exc:
+            raise ConditionsError(exc.message, field="full_open_area") from None
         return cls(
             n=len(conditions),
             suspended_mass=arr("suspended_mass"),
@@ -172,6 +185,9 @@ class Cases:
             self.geometry.nominal_diameter[index],
             self.geometry.line_length[index],
             cap=self.geometry.cap,
+            full_area_ratio=np.broadcast_to(
+                self.geometry.full_area_ratio, self.geometry.nominal_diameter.shape
+            )[index],
         )
         values = {
             name: getattr(self, name)[index]

@@ -32,6 +32,7 @@ __all__ = [
     "HEMISPHERICAL",
     "CAPS",
     "get_cap",
+    "max_full_area_ratio",
     "CanopyGeometry",
     "inlet_diameter",
     "canopy_volume",
@@ -68,6 +69,11 @@ coefficient is 0.661 (semi-axes Dp/2 and 0.661 Dp/2) is 0.659 Dp, not 0.665 Dp; 
 paper's value is kept, so that its published check values are reproduced."""
 HEMISPHERICAL = Cap("hemispherical", 1.0, math.pi / 4, 4 / math.pi**2)
 CAPS = {cap.name: cap for cap in (ELLIPSOIDAL, HEMISPHERICAL)}
+
+
+def max_full_area_ratio(cap: str | Cap) -> float:
+    """The largest Sp_max/S0 the model holds: the cap's arc k_a Dp equal to D0/2. [-]"""
+    return (0.5 / get_cap(cap).arc_coefficient) ** 2
 
 
 def get_cap(cap: str | Cap) -> Cap:
@@ -235,16 +241,37 @@ class CanopyGeometry:
         Ls (default D0). [m]
     cap : str or Cap, optional
         ``"ellipsoidal"`` (default) or ``"hemispherical"``.
+    full_area_ratio : float or array_like, optional
+        Sp_max / S0 of this canopy (one per case for arrays): the full-open area a
+        test measured, or a design's. Default: the cap's (0.420 for the
+        ellipsoidal cap). At most (1 / (2 k_a))^2 (0.565 for the ellipsoidal cap),
+        where the cap's arc takes all the cloth. [-]
     """
 
     nominal_diameter: float
     line_length: float | None = None
     cap: str | Cap = "ellipsoidal"
+    full_area_ratio: float | np.ndarray | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "cap", get_cap(self.cap))
         if self.line_length is None:
             object.__setattr__(self, "line_length", self.nominal_diameter)
+        if self.full_area_ratio is None:
+            object.__setattr__(self, "full_area_ratio", self.cap.full_area_ratio)
+        else:
+            ratio = np.asarray(self.full_area_ratio, dtype=float)
+            top = max_full_area_ratio(self.cap)
+            bad = ~np.isfinite(ratio) | (ratio <= 0) | (ratio > top * (1 + 1e-12))
+            if np.any(bad):
+                found = float(ratio.flat[np.flatnonzero(bad)[0]])
+                raise GeometryDomainError(
+                    f"canopy model ({self.cap.name} cap) expects a full-open area "
+                    f"Sp_max/S0 in (0, {top:.3f}], found {found:.4g}"
+                )
+            object.__setattr__(
+                self, "full_area_ratio", float(ratio) if ratio.ndim == 0 else ratio
+            )
 
     @cached_property
     def nominal_area(self) -> float:
@@ -254,7 +281,7 @@ class CanopyGeometry:
     @cached_property
     def max_projected_area(self) -> float:
         """Sp_max, the projected area at T = 1 (0.420 S0 for the ellipsoidal cap). [m^2]"""
-        return self.cap.full_area_ratio * self.nominal_area
+        return self.full_area_ratio * self.nominal_area
 
     @cached_property
     def max_projected_diameter(self) -> float:

@@ -26,7 +26,9 @@ def plot_extraction(result, path=None, units: str = "imperial"):
     matplotlib.figure.Figure
     """
     record = result.record
-    tf = result.settings["filling_time"]
+    # the table's T: the recorded t_f, or the joint fit's own
+    tf = result.settings.get("joint_filling_time", result.settings["filling_time"])
+    joint = result.settings.get("extraction") == "joint"
     table = result.table
     T = table["T"].to_numpy()
     c = record.conditions
@@ -39,17 +41,35 @@ def plot_extraction(result, path=None, units: str = "imperial"):
         T,
         scaled(table["force"].to_numpy(), "force", units),
         "k-",
-        label=f"polynomial fit (degree {result.force_fit.degree})",
+        label="continuity model fitted to force and film"
+        if joint
+        else f"polynomial fit (degree {result.force_fit.degree})",
     )
     ax.set_ylabel(f"force [{u_force}]")
     ax.legend(loc="best", fontsize=8)
     ax.set_title(f"{record.test_id}: extraction of the input functions")
+    level = result.settings.get("band_level")
+    band = f"{100 * level:g} % band" if level else None
+
+    def shade(ax, name, scale=1.0):
+        if f"{name}_low" in table:
+            ax.fill_between(
+                T,
+                scale * table[f"{name}_low"].to_numpy(),
+                scale * table[f"{name}_high"].to_numpy(),
+                color="0.8",
+                label=band,
+            )
+
     ax = axes[1]
+    shade(ax, "velocity_ratio")
     ax.plot(T, table["velocity_ratio"], "k-")
     ax.set_ylabel("v / v_s")
     ax = axes[2]
     t_a, s_a = record.area_trace()
     s0 = c.nominal_area
+    # the band of a(T) in Sp/S0: a times the fit's area at T = 1
+    shade(ax, "area_ratio", float(table["projected_area_ratio"].iloc[-1]))
     ax.plot(t_a / tf, s_a / s0, "o", ms=3, mfc="none", color="0.4", label="measured Sp/S0")
     ax.plot(T, table["projected_area_ratio"], "k-", label="fit Sp/S0")
     ax.plot(T, table["inlet_area_ratio"], "k--", label="inlet S_in/S0")
@@ -61,6 +81,7 @@ def plot_extraction(result, path=None, units: str = "imperial"):
     ax = axes[4]
     blended = table["blended"].to_numpy()
     phi = table["inflow_ratio"].to_numpy()
+    shade(ax, "inflow_ratio")
     ax.plot(T[~blended], phi[~blended], "k-", label="extracted")
     if blended.any():
         edge = np.flatnonzero(blended)[-1] + 2

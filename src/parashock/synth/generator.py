@@ -56,6 +56,10 @@ __all__ = [
     "measure",
     "generate_record",
     "generate_dataset",
+    "Realism",
+    "REALISTIC",
+    "REALISTIC_PLANS",
+    "realistic_draw",
     "calibration",
 ]
 
@@ -237,6 +241,25 @@ PLANS = _plans()
 MATRIX_PLANS = _matrix_plans()
 """The peak-only tests of ``datasets/usaf-synthetic/peak-only.csv``."""
 
+REALISTIC_INDEX = 1000
+"""Realistic record ``i`` draws from the streams of test ``REALISTIC_INDEX + i``:
+its truth is independent of every shipped record's (out of sample for the tables
+derived from those)."""
+
+
+def _realistic_plans() -> list[Plan]:
+    """Field drops of 28-100 ft canopies (long fills) and of 5-12 ft ones (short)."""
+    chosen = [p for p in PLANS if p.kind == "field" and p.diameter_ft >= 5]
+    return [
+        replace(p, test_id=p.test_id[:-1] + "R" + p.test_id[-1], notes="realistic")
+        for p in chosen
+    ]
+
+
+REALISTIC_PLANS = _realistic_plans()
+"""The records of ``datasets/usaf-realistic``: the shipped field drops' conditions,
+each with its own truth and the departures of :data:`REALISTIC`."""
+
 
 @dataclass(frozen=True)
 class Draw:
@@ -255,6 +278,9 @@ class Draw:
     area_noise: float
     filling_time_error: float
     seed: list = field(default_factory=list)
+    full_open_area_ratio: float = ELLIPSOIDAL.full_area_ratio
+    drift_noise: float = 0.0
+    drift_cutoff: float = 0.0
 
 
 def _clipped(rng, sigma):
@@ -325,6 +351,63 @@ def draw(
     return d, rng
 
 
+@dataclass(frozen=True)
+class Realism:
+    """Departures of a realistic record from the toolkit's own model.
+
+    The shipped dataset's records keep Sp_max = 0.420 S0 and the noise levels of
+    :func:`draw`; a realistic record instead has its own full-open area, film noise
+    of a fixed 3 %, a load cell with white and low-frequency noise, and a recorded
+    filling time with a 3 % error. The extra draws come from the test's second
+    stream, ``SeedSequence(seed, spawn_key=(index, 1))``, so the first stream (and
+    the draws of :func:`draw`) stay those of the shipped record.
+
+    Attributes
+    ----------
+    full_open_area_ratio : tuple of float
+        Range of Sp_max/S0 (uniform). [-]
+    area_noise : float
+        Relative standard deviation of a film reading. [-]
+    force_noise : float
+        White load-cell noise, standard deviation over the peak force. [-]
+    drift_noise : float
+        Low-frequency load-cell noise (second-order low-pass of white noise at
+        ``drift_cycles`` per t_f), RMS over the peak force. [-]
+    drift_cycles : tuple of float
+        Range of the low-frequency noise's cut-off, in cycles per filling time. [-]
+    filling_time_error : float
+        Relative standard deviation of the recorded t_f (clipped at 2 sigma). [-]
+    film_rates : tuple of float
+        Frame rates drawn from. [1/s]
+    """
+
+    full_open_area_ratio: tuple[float, float] = (0.36, 0.48)
+    area_noise: float = 0.03
+    force_noise: float = 0.015
+    drift_noise: float = 0.01
+    drift_cycles: tuple[float, float] = (1.0, 3.0)
+    filling_time_error: float = 0.03
+    film_rates: tuple[float, ...] = (24.0, 32.0, 48.0, 64.0)
+
+
+REALISTIC = Realism()
+
+
+def realistic_draw(d: Draw, index: int, seed: int = DEFAULT_SEED, realism=REALISTIC):
+    """The draws of a realistic record: ``d`` with the departures of ``realism``."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 1)))
+    return replace(
+        d,
+        full_open_area_ratio=float(rng.uniform(*realism.full_open_area_ratio)),
+        area_noise=realism.area_noise,
+        force_noise=realism.force_noise,
+        drift_noise=realism.drift_noise,
+        drift_cutoff=float(rng.uniform(*realism.drift_cycles)),
+        filling_time_error=_clipped(rng, realism.filling_time_error),
+        film_rate=float(rng.choice(realism.film_rates)),
+    )
+
+
 def truth_inflow(d: Draw):
     """The test's inflow function phi(T) (a callable of T)."""
 
@@ -338,7 +421,7 @@ def truth_inflow(d: Draw):
     return phi
 
 
-def _conditions(plan: Plan, truth: TruthModel, drag_coefficient=None):
+def _conditions(plan: Plan, truth: TruthModel, drag_coefficient=None, full_open=None):
     from parashock.atmosphere import air_density
     from parashock.conditions import Conditions
 
@@ -352,6 +435,7 @@ def _conditions(plan: Plan, truth: TruthModel, drag_coefficient=None):
         parachute_mass=truth.parachute_areal_mass * s0,
         trajectory="fixed" if plan.kind == "wind_tunnel" else "free",
         altitude=plan.altitude_ft * FT,
+        full_open_area_ratio=full_open,
         **({} if drag_coefficient is None else {"drag_coefficient": drag_coefficient}),
     )
 
@@ -387,11 +471,16 @@ def truth_run(
     from parashock.options import ModelOptions
     from parashock.physics.geometry import CanopyGeometry
 
-    conditions = _conditions(plan, truth, d.drag_coefficient)
+    default_full = d.full_open_area_ratio == ELLIPSOIDAL.full_area_ratio
+    conditions = _conditions(
+        plan, truth, d.drag_coefficient, None if default_full else d.full_open_area_ratio
+    )
     grid = np.round(np.linspace(0, 1, 201), 12)
     # continuity mode uses only phi (and Dp(0), given explicitly below)
     functions = InputFunctions(grid, np.ones_like(grid), truth_inflow(d)(grid))
-    geometry = CanopyGeometry(conditions.nominal_diameter)
+    geometry = CanopyGeometry(
+        conditions.nominal_diameter, full_area_ratio=d.full_open_area_ratio
+    )
     options = ModelOptions(
         mode="continuity",
         initial_diameter=float(
@@ -461,6 +550,14 @@ def measure(
     t = h["t"].to_numpy()
     force = h["force"].to_numpy()
     noisy = force + rng.normal(0.0, d.force_noise * run.max_force, t.size)
+    if d.drift_noise > 0:
+        # low-frequency noise: white noise through a second-order low-pass at
+        # drift_cutoff cycles per t_f, scaled to its RMS
+        wn = min(2 * d.drift_cutoff / run.filling_time / d.force_rate, 0.99)
+        bd, ad = butter(2, wn)
+        drift = lfilter(bd, ad, rng.normal(0.0, 1.0, t.size + 4 * int(1 / wn)))
+        drift = drift[-t.size :]
+        noisy = noisy + d.drift_noise * run.max_force * drift / np.std(drift)
     b, a = butter(2, 0.4)  # cut-off fc = fs/5, i.e. Wn = fc / (fs/2) = 0.4
     filtered, _ = lfilter(b, a, noisy, zi=lfilter_zi(b, a) * noisy[0])
     force_lbf = force / LBF if clean else _round_sig(filtered / LBF, 5)
@@ -526,6 +623,7 @@ def generate_record(
     seed: int = DEFAULT_SEED,
     truth: TruthModel = TRUTH,
     clean: bool = False,
+    realism: Realism | None = None,
 ):
     """One manufactured record and a summary of its truth.
 
@@ -542,6 +640,9 @@ def generate_record(
     clean : bool, optional
         Central truth, single-body model (no elastic lines) and no measurement
         error: a record the toolkit's own model describes exactly.
+    realism : Realism, optional
+        Make a realistic record: the departures of :class:`Realism` (own full-open
+        area, film and load-cell noise, t_f error).
 
     Returns
     -------
@@ -549,6 +650,8 @@ def generate_record(
         ``(TestRecord, dict)``.
     """
     d, rng = draw(plan, index, seed, truth, clean)
+    if realism is not None:
+        d = realistic_draw(d, index, seed, realism)
     run = truth_run(plan, d, truth, lines=not clean)
     record = measure(plan, d, run, rng, truth, clean)
     return record, _truth_summary(plan, d, run, record.conditions.filling_time)
@@ -580,6 +683,7 @@ def generate_dataset(
     only: list[str] | None = None,
     truth: TruthModel = TRUTH,
     progress: bool = False,
+    realistic: bool = False,
 ) -> list:
     """Write the manufactured dataset: records, the peak-only matrix, truth.json.
 
@@ -595,6 +699,9 @@ def generate_dataset(
         The truth's parameters.
     progress : bool, optional
         Show a progress bar.
+    realistic : bool, optional
+        Write the realistic dataset instead (:data:`REALISTIC_PLANS`, with the
+        departures of :data:`REALISTIC`; no test matrix).
 
     Returns
     -------
@@ -607,15 +714,18 @@ def generate_dataset(
     from parashock.io.record_csv import format_record
 
     out = Path(out)
+    plans, first = (REALISTIC_PLANS, REALISTIC_INDEX) if realistic else (PLANS, 0)
     if only is not None:
-        unknown = sorted(set(only) - {p.test_id for p in PLANS})
+        unknown = sorted(set(only) - {p.test_id for p in plans})
         if unknown:
             raise OptionsError(f"unknown test ids: {', '.join(unknown)}")
     # (index, plan, is a matrix row); the index keys the test's own random stream
     items = [
-        (i, p, False) for i, p in enumerate(PLANS) if only is None or p.test_id in only
+        (first + i, p, False)
+        for i, p in enumerate(plans)
+        if only is None or p.test_id in only
     ]
-    if only is None:
+    if only is None and not realistic:
         items += [(len(PLANS) + i, p, True) for i, p in enumerate(MATRIX_PLANS)]
     if progress:
         from tqdm.auto import tqdm
@@ -629,7 +739,9 @@ def generate_dataset(
             row, summary = _matrix_row(plan, index, seed, truth)
             rows.append(row)
         else:
-            record, summary = generate_record(plan, index, seed, truth)
+            record, summary = generate_record(
+                plan, index, seed, truth, realism=REALISTIC if realistic else None
+            )
             text = format_record(record)
             files[f"{plan.test_id}.csv"] = lambda p, text=text: p.write_text(
                 text, encoding="utf-8"
@@ -640,12 +752,15 @@ def generate_dataset(
         lines = [",".join(header)] + [",".join(row[k] for k in header) for row in rows]
         text = "\n".join(lines) + "\n"
         files["peak-only.csv"] = lambda p, text=text: p.write_text(text, encoding="utf-8")
+    if only is None:
         doc = {
             "generator": "parashock.synth.generator",
             "seed": seed,
             "truth": asdict(truth),
             "tests": summaries,
         }
+        if realistic:
+            doc["realism"] = asdict(REALISTIC)
         text_truth = json.dumps(doc, indent=1, sort_keys=True) + "\n"
         files["truth.json"] = lambda p, text=text_truth: p.write_text(
             text, encoding="utf-8"
