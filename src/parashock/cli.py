@@ -522,11 +522,20 @@ def _add_extraction_options(p):
 
 
 def _extract_chunk(item):
-    """Some records' extractions, each its result or its input error (for a worker)."""
+    """Some records' extractions, each its result or its input error (for a worker).
+
+    The warnings raised come back with them, to be shown by the main process as
+    its own (a Dask worker would print them in Python's raw format).
+    """
+    import warnings
+
     from parashock.extraction import extract_many
 
     records, settings = item
-    return extract_many(records, errors="report", **settings)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        outcomes = extract_many(records, errors="report", **settings)
+    return outcomes, [(w.category, str(w.message)) for w in caught]
 
 
 def _extract_all(args, records, options, bands=False):
@@ -572,9 +581,13 @@ def _extract_all(args, records, options, bands=False):
             done = run_all(_extract_chunk, [(c, settings) for c in chunks], client, bar)
     finally:
         bar.close()
+    import warnings
+
     by_record = {}
-    for chunk, outcome in zip(chunks, done, strict=True):
+    for chunk, (outcome, caught) in zip(chunks, done, strict=True):
         by_record.update({id(r): o for r, o in zip(chunk, outcome, strict=True)})
+        for category, message in caught:
+            warnings.warn(message, category, stacklevel=2)
     outcomes = [by_record[id(r)] for r in todo]
     for record, outcome in zip(todo, outcomes, strict=True):
         if isinstance(outcome, Exception):

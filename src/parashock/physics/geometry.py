@@ -109,11 +109,15 @@ def _height(squared, scale):
 
     Solvers evaluate the geometry unchecked on their hot path; a state outside the
     domain then gives NaN, which they report as a failed case, never a zero height.
+    (No floating-point state is changed: the square root is of a non-negative
+    number, and NaN passes through it quietly.)
     """
     squared = np.asarray(squared, dtype=float)
-    inside = squared >= -_ROUND_OFF * np.asarray(scale, dtype=float) ** 2
-    with np.errstate(invalid="ignore"):
-        return np.where(inside, np.sqrt(np.maximum(squared, 0.0)), np.nan)
+    height = np.sqrt(np.maximum(squared, 0.0))
+    outside = squared < -_ROUND_OFF * np.asarray(scale, dtype=float) ** 2
+    if outside.any():
+        height = np.where(outside, np.nan, height)
+    return height
 
 
 def _check_domain(dp, d0, ls, s, cap: Cap) -> None:

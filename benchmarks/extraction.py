@@ -1,0 +1,65 @@
+"""Benchmark: extraction of the realistic records, the paper's and the joint one.
+
+Times, in one process on ``datasets/usaf-realistic``: the paper's extraction of
+every record, the same with its 200-resample bootstrap bands, the joint extraction
+record by record (``extract``), and all records' joint fits in lockstep
+(``extract_many``, what the command line runs). The lockstep ratio is against the
+record-by-record loop of the same fits, whose results it equals (checked here).
+
+    python benchmarks/extraction.py [--records N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+import parashock as ps
+from parashock.data import find_dataset
+
+
+def _timed(function):
+    start = time.perf_counter()
+    out = function()
+    return out, time.perf_counter() - start
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--records", type=int, default=None, help="the first N records")
+    args = parser.parse_args(argv)
+    warnings.simplefilter("ignore")
+    records = ps.read_dataset(find_dataset("usaf-realistic")).records[: args.records]
+    n = len(records)
+    _, paper = _timed(lambda: [ps.extract(r, method="paper") for r in records])
+    _, banded = _timed(lambda: [ps.extract(r, method="paper", bands=True) for r in records])
+    alone, one_by_one = _timed(lambda: [ps.extract(r, method="joint") for r in records])
+    together, lockstep = _timed(lambda: ps.extract_many(records, method="joint"))
+    same = all(
+        np.array_equal(a.table["inflow_ratio"], b.table["inflow_ratio"])
+        for a, b in zip(alone, together, strict=True)
+    )
+    print(f"records                       {n} (datasets/usaf-realistic)")
+    print(f"paper extraction              {paper:7.2f} s  ({paper / n:.3f} s a record)")
+    print(
+        f"paper, 200-resample bands     {banded:7.2f} s  ({banded / n:.3f} s a record, "
+        f"bands {(banded - paper) / n:.3f} s)"
+    )
+    print(
+        f"joint, record by record       {one_by_one:7.2f} s  "
+        f"({one_by_one / n:.2f} s a record)"
+    )
+    print(
+        f"joint, in lockstep            {lockstep:7.2f} s  ({lockstep / n:.2f} s a record)"
+    )
+    print(
+        f"lockstep speed-up             {one_by_one / lockstep:7.1f}x "
+        f"(results equal: {same})"
+    )
+
+
+if __name__ == "__main__":
+    main()
