@@ -138,3 +138,18 @@ def test_inverse_variance_mean_weighs_by_precision_and_between_test_spread():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         inverse_variance_mean(values, np.full(values.shape, 1e-6))
+
+
+def test_an_implausible_measured_plateau_warns_naming_the_test():
+    path = REPO / "datasets" / "usaf-realistic" / "028ft-200lb-225fps-RA.csv"
+    record = ps.read_record(path)
+    table = record.table.copy()
+    table["projected_area"] = table["projected_area"] * 0.6  # plateau 0.22 S0
+    with pytest.warns(PlausibilityWarning, match=r"'028ft-200lb-225fps-RA'.*film.*0\.2"):
+        odd = ps.io.record_csv.TestRecord.from_parts(
+            record.header, table, record.units, record.labels, source="odd.csv"
+        )
+    assert odd.full_open_area_source == "film"
+    assert odd.conditions.full_open_area_ratio == pytest.approx(
+        0.6 * record.conditions.full_open_area_ratio, rel=1e-9
+    )
