@@ -1,8 +1,6 @@
 """The full-open area Sp_max: header key, film plateau, and its use downstream."""
 
 import json
-import subprocess
-import sys
 import warnings
 
 import numpy as np
@@ -10,6 +8,7 @@ import pytest
 
 import parashock as ps
 from parashock.averaging import inverse_variance_mean
+from parashock.cli import main
 from parashock.data import shipped_functions_path
 from parashock.exceptions import PlausibilityWarning
 from parashock.extraction.fullopen import plateau_area
@@ -68,26 +67,15 @@ def test_a_larger_full_open_area_raises_the_predicted_peak():
     assert peaks[1] < peaks[0] < peaks[2]
 
 
-def test_predict_takes_the_full_open_area():
+def test_predict_takes_the_full_open_area(capsys):
     def run(*extra):
-        out = subprocess.run(
-            [sys.executable, "-m", "parashock", *PREDICT_44, "--json", *extra],
-            capture_output=True,
-            text=True,
-            cwd=REPO,
-        )
-        assert out.returncode == 0, out.stderr
-        return json.loads(out.stdout)["max_force"]["value"]
+        assert main([*PREDICT_44, "--json", *extra]) == 0
+        return json.loads(capsys.readouterr().out)["max_force"]["value"]
 
     assert run("--full-open-area", "0.46") > run() > run("--full-open-area", "0.38")
-    bad = subprocess.run(
-        [sys.executable, "-m", "parashock", *PREDICT_44, "--full-open-area", "0.7"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-    )
-    assert bad.returncode == 2 and "--full-open-area" in bad.stderr
-    assert len(bad.stderr.strip().splitlines()) == 1
+    assert main([*PREDICT_44, "--full-open-area", "0.7"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--full-open-area" in err[0]
 
 
 def test_a_record_is_predicted_with_its_own_measured_full_open_area():

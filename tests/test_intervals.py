@@ -108,22 +108,18 @@ def test_three_repeats_are_one_group_and_leave_together(shipped):
 def test_grouping_tolerance_and_the_group_key(shipped):
     records = shipped[0][:2]
     base = records[0]
-    near = ps.make_record(
-        {**base.header, "test_id": "near", "nominal_diameter": "3.02 ft"},
-        {"time": ("s", [0.0, 0.1]), "force": ("lbf", [1.0, 2.0])},
-    )
-    far = ps.make_record(
-        {**base.header, "test_id": "far", "nominal_diameter": "3.1 ft"},
-        {"time": ("s", [0.0, 0.1]), "force": ("lbf", [1.0, 2.0])},
-    )
-    keyed = ps.make_record(
-        {**far.header, "test_id": "keyed", "group": "G1"},
-        {"time": ("s", [0.0, 0.1]), "force": ("lbf", [1.0, 2.0])},
-    )
-    keyed2 = ps.make_record(
-        {**base.header, "test_id": "keyed2", "group": "G1"},
-        {"time": ("s", [0.0, 0.1]), "force": ("lbf", [1.0, 2.0])},
-    )
+
+    def like(header, **changes):
+        """A force-only record with ``header`` changed (the grouping reads headers)."""
+        return ps.make_record(
+            {**header, **changes},
+            {"time": ("s", [0.0, 0.1]), "force": ("lbf", [1.0, 2.0])},
+        )
+
+    near = like(base.header, test_id="near", nominal_diameter="3.02 ft")
+    far = like(base.header, test_id="far", nominal_diameter="3.1 ft")
+    keyed = like(far.header, test_id="keyed", group="G1")
+    keyed2 = like(base.header, test_id="keyed2", group="G1")
     groups = condition_groups([base, near, far, keyed, keyed2])
     assert groups[1] == groups[0]  # D0 within 1 %
     assert groups[2] != groups[0]  # 3.3 % apart

@@ -134,14 +134,21 @@ def test_full_open_area_is_measured_from_the_film_plateau(realistic):
     assert np.max(np.abs(errors)) < 0.05
 
 
-def test_paper_bands_are_the_functions_own(realistic):
-    banded = [
-        (r, ps.extract(r, method="paper", bands=True), t) for r, _, t in realistic[::8]
-    ]
-    for (_, plain, _), (_, e, _) in zip(realistic[::8], banded, strict=True):
-        np.testing.assert_array_equal(plain.table["inflow_ratio"], e.table["inflow_ratio"])
-        assert e.settings["band_level"] == 0.9
-    assert 0.0 < _coverage(banded) <= 1.0  # the band columns are well formed
+def test_paper_bands_are_the_functions_own_and_nest_by_level(realistic):
+    for r, plain, _ in realistic[::16]:
+        wide = ps.extract(r, method="paper", bands=True)
+        narrow = ps.extract(r, method="paper", bands=True, band_level=0.5)
+        np.testing.assert_array_equal(
+            plain.table["inflow_ratio"], wide.table["inflow_ratio"]
+        )
+        assert wide.settings["band_level"] == 0.9 and narrow.settings["band_level"] == 0.5
+        # the same resamples (one seed): the 50 % band lies inside the 90 % one
+        for name in ("area_ratio", "velocity_ratio", "inflow_ratio"):
+            assert np.all(wide.table[f"{name}_low"] <= narrow.table[f"{name}_low"] + 1e-12)
+            assert np.all(
+                narrow.table[f"{name}_high"] <= wide.table[f"{name}_high"] + 1e-12
+            )
+            assert np.all(narrow.table[f"{name}_low"] <= narrow.table[f"{name}_high"])
 
 
 @pytest.mark.slow

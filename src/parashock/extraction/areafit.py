@@ -58,6 +58,7 @@ __all__ = [
     "EXACT_SAMPLES_RMS",
     "GCV_PENALTY_WEIGHTS",
     "MIN_FRAMES",
+    "AREA_AFTER_FILL",
     "MAX_INTERVALS",
 ]
 
@@ -66,6 +67,11 @@ EXACT_SAMPLES_RMS = 2e-3
 taken as exact, not film: 0.2 % of the area, well below the 1-5 % read error of film
 frames and well above the round-off of samples written with 5 significant digits
 (1e-5). [-]"""
+
+AREA_AFTER_FILL = 0.25
+"""Samples up to T = 1 + this are the area data of a fill: exact samples there set
+the fit's level at T = 1 (film frames there do not, see :func:`fit_area`), and the
+joint extraction compares its model's area with the film that far. [-]"""
 
 MIN_FRAMES = 4
 """Fewest area samples up to the end of the fill that a fit takes: a cubic's four
@@ -231,22 +237,22 @@ def _free_spline(t, ys, lo, end, intervals, smoothing, at_end, factor=1.0):
             coef = np.linalg.solve(lhs, rhs)
             hat = float(np.trace(np.linalg.solve(lhs, gram)))
         except np.linalg.LinAlgError:
-            return np.inf, lam, None, float(n)
+            return np.inf, lam, None, float(n), np.inf
         rss = float(np.sum((design @ coef - ys) ** 2))
         # GCV degenerates as edf -> n (an interpolant scores 0/0): never chosen there
         score = n * rss / (n - hat) ** 2 if hat <= n - 1 else np.inf
-        return score, lam, coef, hat
+        return score, lam, coef, hat, rss
 
     if smoothing == "gcv":
         candidates = [solve(lam) for lam in GCV_PENALTY_WEIGHTS]
         finite = [c for c in candidates if np.isfinite(c[0])]
-        score, lam, coef, hat = min(finite or candidates[-1:], key=lambda r: r[0])
-        noise = np.sqrt(np.sum((design @ coef - ys) ** 2) / max(n - hat, 1.0))
-        if factor != 1.0:
-            score, lam, coef, hat = solve(lam * factor)
+        score, lam, coef, hat, rss = min(finite or candidates[-1:], key=lambda r: r[0])
     else:
-        score, lam, coef, hat = solve(float(smoothing))
-        noise = np.sqrt(np.sum((design @ coef - ys) ** 2) / max(n - hat, 1.0))
+        score, lam, coef, hat, rss = solve(float(smoothing))
+    # the noise the fit for the values sees (GCV's own penalty, or the given one)
+    noise = np.sqrt(rss / max(n - hat, 1.0))
+    if factor != 1.0 and smoothing == "gcv":
+        score, lam, coef, hat, _ = solve(lam * factor)
     if coef is None:
         raise FitError("area fit failed: singular penalised least-squares problem")
     return {
@@ -284,9 +290,10 @@ def fit_area(
         Measured projected area Sp. [m^2]
     monotone : {"auto", True, False}, optional
         ``True``: non-decreasing spline; ``False``: free; ``"auto"`` (default): the
-        monotone fit unless its mean squared residual exceeds three times the noise
-        variance estimated from the samples' second differences: then the data are
-        not monotone (an overshoot) and the free fit is kept.
+        monotone fit unless it misfits the samples by more than the free fit of the
+        same smoothness plus twice the noise variance estimated from the samples'
+        second differences: then the data are not monotone (an overshoot) and the
+        free fit is kept.
     smoothing : float or "gcv", optional
         Penalty weight, or chosen by generalised cross-validation (default; for
         film, times :data:`DERIVATIVE_SMOOTHING`).
@@ -395,8 +402,7 @@ def resample_fits(area_fit: AreaFit, rng, resamples: int):
 
     Returns
     -------
-    tuple
-        ``(refits, reference)``: a list of :class:`AreaFit` and the fit itself.
+    list of AreaFit
     """
     prob = area_fit.problem
     fit, t = prob["fit"], prob["t"]
@@ -407,9 +413,10 @@ def resample_fits(area_fit: AreaFit, rng, resamples: int):
     draws = prob["fitted"] + inflate * rng.choice(
         residual, size=(resamples, n), replace=True
     )
-    pen = fit["penalty"].T @ fit["penalty"]
-    lhs = design.T @ design + fit["lam"] * fit["unit"] * pen
-    free = np.linalg.solve(lhs, design.T @ draws.T).T
+    if not prob["monotone"]:  # the free refits at once: one linear solve
+        pen = fit["penalty"].T @ fit["penalty"]
+        lhs = design.T @ design + fit["lam"] * fit["unit"] * pen
+        free = np.linalg.solve(lhs, design.T @ draws.T).T
     shift = np.log(prob["peak"]) if area_fit.scale == "log" else 0.0
     scale = 1.0 if area_fit.scale == "log" else prob["peak"]
 
@@ -433,7 +440,7 @@ def resample_fits(area_fit: AreaFit, rng, resamples: int):
         else:
             coef = free[b]
         out.append(as_fit(coef))
-    return out, area_fit
+    return out
 
 
 def _monotone_fit(fit, t, ys, scale, *, force):
@@ -441,10 +448,11 @@ def _monotone_fit(fit, t, ys, scale, *, force):
 
     c = L delta with increments delta_j >= 0 (j >= 1); delta_0 = c_0, the value at
     T = lo, is free in log scale and >= 0 (Sp(lo) >= 0) in linear scale. The data
-    allow monotony when its residual is what noise explains: the noise variance from
-    second differences of successive samples (Rice's estimator, model-free, so an
-    over-flexible free fit cannot make noise look like signal). Otherwise the free
-    fit is kept, with a :class:`FitWarning`, unless ``force``.
+    allow monotony when the misfit it adds to the free fit's is what noise explains:
+    twice the noise variance from second differences of successive samples (Rice's
+    estimator, model-free, so an over-flexible free fit cannot make noise look like
+    signal). Otherwise the free fit is kept, with a :class:`FitWarning`, unless
+    ``force``.
 
     Returns
     -------

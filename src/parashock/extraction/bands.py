@@ -26,6 +26,8 @@ model's own error.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.polynomial import Chebyshev
 from numpy.polynomial.chebyshev import chebvander
@@ -118,14 +120,8 @@ def _at_filling_times(result, errors):
             areas.append(result.table["area_ratio"].to_numpy())
             inflows.append(result.table["inflow_ratio"].to_numpy())
             continue
-        shifted = record.__class__(
-            record.header,
-            record.table,
-            record.units,
-            record.labels,
-            record.conditions.replace(filling_time=tf * (1 + e)),
-            record.source,
-            record.lines,
+        shifted = replace(
+            record, conditions=record.conditions.replace(filling_time=tf * (1 + e))
         )
         other = extract(
             shifted,
@@ -190,7 +186,7 @@ def extraction_bands(
     on_grid = np.searchsorted(v_grid, grid)
     v_nominal = result.velocity.velocity
     dv = _force_velocity_changes(result, v_grid, rng, resamples)
-    fits, reference = resample_fits(result.area_fit, rng, resamples)
+    fits = resample_fits(result.area_fit, rng, resamples)
     geometry = CanopyGeometry(
         c.nominal_diameter,
         c.line_length,
@@ -223,7 +219,7 @@ def extraction_bands(
             phi_grid, _ = _blend_near_start(grid, v_grid, phi, result.blend_below, label)
         return a[on_grid], phi_grid
 
-    a_ref, phi_ref = functions(reference, v_nominal)
+    a_ref, phi_ref = functions(result.area_fit, v_nominal)
     for b, fit in enumerate(fits):
         a, phi = functions(fit, v_nominal + dv[b])
         a_b[b] = a - a_ref

@@ -40,6 +40,7 @@ import pandas as pd
 from scipy.interpolate import PchipInterpolator
 
 from parashock.exceptions import ExtractionError
+from parashock.extraction.areafit import AREA_AFTER_FILL
 from parashock.functions import InputFunctions
 from parashock.physics.geometry import CanopyGeometry
 
@@ -112,7 +113,7 @@ def _functions(x, grid):
 class _Problem:
     """One test's least-squares problem: its data, scales, start and bounds."""
 
-    def __init__(self, paper, options):
+    def __init__(self, paper):
         record = paper.record
         self.paper = paper
         self.c = record.conditions
@@ -128,7 +129,7 @@ class _Problem:
         force_scale = max(paper.force_fit.residual_rms, FORCE_FLOOR * peak)
         self.force_weight = np.sqrt(FORCE_EFFECTIVE_SAMPLES / t_force.size) / force_scale
         t_film, sp_film = record.area_trace()
-        film = (t_film >= 0) & (t_film <= 1.25 * tf_rec) & (sp_film > 0)
+        film = (t_film >= 0) & (t_film <= (1.0 + AREA_AFTER_FILL) * tf_rec) & (sp_film > 0)
         self.t_film, self.ln_film = t_film[film], np.log(sp_film[film])
         self.film_scale = max(float(paper.area_fit.noise), 0.01)
         grid = paper.table["T"].to_numpy()
@@ -146,7 +147,6 @@ class _Problem:
         self.lower[-1], self.upper[-1] = np.log(0.8), np.log(1.25)  # C_Dp -20 %..+25 %
         self.upper[JOINT_NODES - 1] = np.log(0.5)
         self.x0 = np.clip(self.x0, self.lower, self.upper)
-        self.options = options
 
     def case(self, x):
         """The forward case of the parameters ``x``: functions and conditions."""
@@ -156,11 +156,8 @@ class _Problem:
         )
         return _functions(x, MODEL_GRID), conditions
 
-    def residuals(self, batch, i, x):
-        """Scaled residuals of case ``i`` of ``batch`` (parameters ``x``), or None."""
-        if i in batch.failures:
-            return None
-        h = batch.history(i)
+    def residuals(self, h, x):
+        """Scaled residuals of the history ``h`` of the parameters ``x``."""
         t = h["t"].to_numpy()
         order = np.argsort(t, kind="stable")
         t = t[order]
@@ -234,12 +231,17 @@ def _solve_all(problems, options):
             steps_per_interval=2,
             tol=1e-7,
         )
+        # per test and case: (batch index, history and t_f, residuals), None if failed
         rows = {}
         for i, (k, j, x) in enumerate(owners):
-            rows.setdefault(k, {})[j] = (i, problems[k].residuals(batch, i, x))
+            if i in batch.failures:
+                rows.setdefault(k, {})[j] = (i, None, None)
+                continue
+            run = (batch.history(i), float(batch.filling_time[i]))
+            rows.setdefault(k, {})[j] = (i, run, problems[k].residuals(run[0], x))
         for k in active:
             st, pr = state[k], problems[k]
-            i0, r0 = rows[k][0]
+            i0, _, r0 = rows[k][0]
             st["iterations"] += 1
             if r0 is None:
                 if st["r"] is None:  # the start itself fails
@@ -253,22 +255,14 @@ def _solve_all(problems, options):
                 gain = (st["cost"] - cost) / cost if np.isfinite(st["cost"]) else np.inf
                 jac = np.column_stack(
                     [
-                        (rows[k][j][1] - r0) / _STEP
-                        if rows[k][j][1] is not None
+                        (rows[k][j][2] - r0) / _STEP
+                        if rows[k][j][2] is not None
                         else np.zeros_like(r0)
                         for j in range(1, p + 1)
                     ]
                 )
                 # the runs of the accepted point: its solution and its perturbations
-                runs = [
-                    None
-                    if rows[k][j][1] is None
-                    else (
-                        batch.history(rows[k][j][0]),
-                        float(batch.filling_time[rows[k][j][0]]),
-                    )
-                    for j in range(p + 1)
-                ]
+                runs = [rows[k][j][1] for j in range(p + 1)]
                 st.update(x=candidates[k], cost=cost, jac=jac, r=r0, runs=runs)
                 st["lam"] = max(st["lam"] / 2, 1e-9)
                 if gain < _TOLERANCE:
@@ -336,7 +330,7 @@ def joint_extract_many(
         by_options.setdefault(opts, []).append(k)
     out = [None] * len(papers)
     for opts, members in by_options.items():
-        problems = [_Problem(papers[k], opts) for k in members]
+        problems = [_Problem(papers[k]) for k in members]
         for k, pr, st in zip(members, problems, _solve_all(problems, opts), strict=True):
             paper = papers[k]
             if st["error"] is not None:

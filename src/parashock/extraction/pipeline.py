@@ -29,7 +29,7 @@ from parashock.exceptions import (
     GeometryDomainError,
     OptionsError,
 )
-from parashock.extraction.areafit import MIN_FRAMES, AreaFit, fit_area
+from parashock.extraction.areafit import AREA_AFTER_FILL, MIN_FRAMES, AreaFit, fit_area
 from parashock.extraction.forcefit import ForceFit, fit_force
 from parashock.extraction.inflow import blend_initial, inflow_ratio
 from parashock.extraction.velocity import VelocityHistory, impulse_velocity
@@ -178,7 +178,7 @@ def _area_samples(record: TestRecord, tf: float, max_start: float):
     # the fill ends at T = 1: the fit takes the frames up to it, and exact samples
     # of the next quarter of t_f to set its level there (film frames after T = 1
     # give the full-open area instead: fit_area leaves them out)
-    keep = T <= 1.25
+    keep = T <= 1.0 + AREA_AFTER_FILL
     return T[keep], sp[keep]
 
 
@@ -534,6 +534,7 @@ def extract_many(records, *, errors: str = "raise", method: str | None = None, *
     bands = settings.pop("bands", False)
     band_level = settings.pop("band_level", 0.9)
     resamples = settings.pop("resamples", 200)
+    _check_method(method, bands, band_level)
     results = []
     for record in records:
         try:
@@ -542,7 +543,6 @@ def extract_many(records, *, errors: str = "raise", method: str | None = None, *
             if errors == "raise":
                 raise
             results.append(exc)
-    _check_method(method, bands, band_level)
     return _finish(results, method, bands, band_level, resamples, errors)
 
 

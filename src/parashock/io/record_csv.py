@@ -129,13 +129,14 @@ class TestRecord:
         from parashock.io.fields import warn_full_open_area
 
         ratio, source = full_open_area_ratio(self)
+        self.__dict__["full_open_area_source"] = source  # the cached property's value
         if source != "film":
             return self
         warn_full_open_area(ratio, f"record '{self.test_id}' ({self.source}), film")
         self.conditions = self.conditions.replace(full_open_area_ratio=ratio)
         return self
 
-    @property
+    @cached_property
     def full_open_area_source(self) -> str:
         """Where the conditions' Sp_max came from: header, film or model."""
         from parashock.extraction.fullopen import full_open_area_ratio
