@@ -27,7 +27,7 @@ function phi(T) is the unknown of a regularised least-squares problem:
 A Levenberg-Marquardt iteration solves it with the Jacobian by forward differences;
 many tests are solved in lockstep, every test's candidate step and perturbed cases
 in one call of the batch solver (:func:`joint_extract_many`): the 43 records of the
-shipped dataset take 21 s, the 32 realistic ones 18 s, against 3.5 s for one alone
+shipped dataset take 21 s, the 32 realistic ones 16 s, against 3.4 s for one alone
 (``benchmarks/extraction.py``).
 """
 
@@ -63,7 +63,7 @@ DEFAULT_EXTRACTION = "joint"
 """The extraction the command line and :func:`~parashock.extraction.extract` use:
 the more accurate on the realistic records (``datasets/usaf-realistic``, median of
 the per-test worst phi error on 0.2 <= T <= 0.95: 0.036 joint, 0.058 paper; worst
-0.083 and 0.115), at about 0.6 s a record (in lockstep; 3.5 s alone) against 0.1 s."""
+0.083 and 0.115), at about 0.5 s a record (in lockstep; 3.4 s alone) against 0.1 s."""
 
 JOINT_NODES = 9
 """Nodes of ln phi over 0 <= T <= 1 (phi(0) = 1 is the first). [-]"""

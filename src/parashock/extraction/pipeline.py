@@ -506,8 +506,8 @@ def extract_many(records, *, errors: str = "raise", method: str | None = None, *
     """:func:`extract` of many records; the joint fits solved together.
 
     The paper's steps run record by record; the joint fits of all the records run in
-    lockstep (:func:`~parashock.extraction.joint.joint_extract_many`): 0.6 s a
-    record against 3.5 s one by one. Each record's
+    lockstep (:func:`~parashock.extraction.joint.joint_extract_many`): 0.5 s a
+    record against 3.4 s one by one. Each record's
     result is the one :func:`extract` gives it alone.
 
     Parameters
