@@ -1,13 +1,19 @@
-"""Benchmark: batch forward solver against a loop of the reference solver.
+"""Benchmark: batch forward solver against per-case loops of solve_ivp.
 
 10,000 cases spread over the paper's range (D0 3-100 ft, W 0.5-5400 lbf, v_s 50-360
 ft/s, canopy loadings 0.05-1 lbf/ft^2, altitudes 0-10,000 ft) are solved by the
-batch solver; a random sample of them is solved case by case by the reference
-solver (solve_ivp, DOP853) in the same process, twice: at rtol 1e-10 (the tight
-reference the batch solver's accuracy is measured against) and at the loosest
-rtol of 1e-3 ... 1e-9 whose F_max error against that tight reference is no larger
-than the batch solver's (the fair baseline: a loop that is only as accurate as
-the batch). Prints cases per second of each, both ratios, and the agreements.
+batch solver. A random sample of them is solved case by case, in the same process:
+
+- by the package's reference solver (solve_ivp, DOP853, rtol 1e-10, filling-time
+  root to 1e-13): the tight reference every accuracy below is measured against;
+- by the fair baseline (``plainfloat.PlainCase``): solve_ivp with a plain-float
+  right-hand side and Brent's root to the integration's own tolerance, first at
+  the reference's rtol 1e-10 (the tight ratio; checked to agree with the reference
+  to 1e-7), then at the loosest rtol of 1e-3 ... 1e-10, with DOP853 or RK45
+  whichever is faster, whose F_max and t_f errors are no larger than the batch
+  solver's (the matched-accuracy ratio: a loop only as accurate as the batch).
+
+Prints cases per second of each, the ratios, and the agreements.
 
     python benchmarks/forward.py [--cases 10000] [--sample 40] [--mode prescribed_area]
 """
@@ -18,6 +24,7 @@ import argparse
 import time
 
 import numpy as np
+from plainfloat import PlainCase
 
 from parashock.atmosphere import air_density
 from parashock.conditions import Conditions
@@ -60,6 +67,14 @@ def cases(n: int, seed: int = 2026) -> list[Conditions]:
     ]
 
 
+def _loop(pair, sample_cases, options, rtol, method):
+    """(seconds, F_max, t_f) of the plain-float loop over the sample."""
+    start = time.perf_counter()
+    out = [PlainCase(pair, c, options, rtol, method).solve() for c in sample_cases]
+    elapsed = time.perf_counter() - start
+    return elapsed, np.array([o[0] for o in out]), np.array([o[2] for o in out])
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=10_000)
@@ -74,24 +89,36 @@ def main(argv=None) -> None:
     start = time.perf_counter()
     batch = solve_batch(pair, all_cases, options, histories=False, errors="report")
     batch_time = time.perf_counter() - start
-    sample = np.random.default_rng(7).choice(args.cases, size=args.sample, replace=False)
-    start = time.perf_counter()
-    reference = [solve(pair, all_cases[i], options) for i in sample]
-    reference_time = time.perf_counter() - start
     batch_rate = args.cases / batch_time
-    reference_rate = args.sample / reference_time
-    tight = np.array([r.max_force for r in reference])
-    batch_error = np.max(np.abs(batch.max_force[sample] - tight) / tight)
+    sample = np.random.default_rng(7).choice(args.cases, size=args.sample, replace=False)
+    sample_cases = [all_cases[i] for i in sample]
+    start = time.perf_counter()
+    reference = [solve(pair, c, options) for c in sample_cases]
+    reference_rate = args.sample / (time.perf_counter() - start)
+    f_ref = np.array([r.max_force for r in reference])
+    tf_ref = np.array([r.filling_time for r in reference])
+
+    def error(f, tf):
+        return max(np.max(np.abs(f / f_ref - 1)), np.max(np.abs(tf / tf_ref - 1)))
+
+    batch_error = error(batch.max_force[sample], batch.filling_time[sample])
+    tight_time, f_tight, tf_tight = _loop(pair, sample_cases, options, 1e-10, "DOP853")
+    tight_error = error(f_tight, tf_tight)
+    if tight_error > 1e-7:
+        raise SystemExit(
+            f"the plain-float baseline disagrees with the reference solver by "
+            f"{tight_error:.1e} at rtol 1e-10: it is not the same model"
+        )
+    tight_rate = args.sample / tight_time
     matched = None
-    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
-        start = time.perf_counter()
-        loose = [
-            solve(pair, all_cases[i], options, rtol=rtol, atol=rtol * 1e-2) for i in sample
-        ]
-        loose_time = time.perf_counter() - start
-        error = np.max(np.abs(np.array([r.max_force for r in loose]) - tight) / tight)
-        if error <= batch_error:
-            matched = (rtol, args.sample / loose_time, error)
+    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+        found = []
+        for method in ("RK45", "DOP853"):
+            seconds, f, tf = _loop(pair, sample_cases, options, rtol, method)
+            if error(f, tf) <= batch_error:
+                found.append((args.sample / seconds, method, error(f, tf)))
+        if found:
+            matched = (rtol, *max(found))
             break
 
     def rel(key, scale=None):
@@ -99,23 +126,25 @@ def main(argv=None) -> None:
         theirs = np.array([getattr(r, key) for r in reference])
         return np.max(np.abs(ours - theirs) / (theirs if scale is None else scale))
 
-    tf_ref = np.array([r.filling_time for r in reference])
-
     print(f"mode                     {args.mode}")
     print(
         f"batch solver             {args.cases} cases in {batch_time:.2f} s: "
-        f"{batch_rate:,.0f} cases/s ({len(batch.failures)} failed)"
+        f"{batch_rate:,.0f} cases/s ({len(batch.failures)} failed); F_max, t_f error "
+        f"{batch_error:.1e}"
     )
+    print(f"reference solver loop    {reference_rate:,.2f} cases/s (numpy right-hand side)")
     print(
-        f"reference loop           {args.sample} cases in {reference_time:.2f} s: "
-        f"{reference_rate:,.2f} cases/s"
+        f"plain-float loop, tight  rtol 1e-10: {tight_rate:,.2f} cases/s (agrees with the "
+        f"reference to {tight_error:.1e})"
     )
-    print(f"throughput ratio         {batch_rate / reference_rate:,.0f}x (tight reference)")
-    if matched is not None:
-        rtol, rate, error = matched
+    print(f"throughput ratio         {batch_rate / tight_rate:,.0f}x (tight)")
+    if matched is None:
+        print("matched-accuracy loop    no rtol of 1e-3 ... 1e-10 matches the batch")
+    else:
+        rtol, rate, method, err = matched
         print(
-            f"matched-accuracy loop    rtol {rtol:g}: {rate:,.2f} cases/s, F_max error "
-            f"{error:.1e} <= the batch's {batch_error:.1e}"
+            f"plain-float loop, matched rtol {rtol:g} ({method}): {rate:,.2f} cases/s, "
+            f"error {err:.1e} <= the batch's"
         )
         print(f"throughput ratio         {batch_rate / rate:,.0f}x (matched accuracy)")
     print(

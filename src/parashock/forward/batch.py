@@ -5,8 +5,13 @@ integrated by the classical fourth-order Runge-Kutta method with fixed steps in 
 cases along one axis. The steps are aligned with the knots of the function table
 (``steps_per_interval`` steps per table interval) and with the segment boundaries
 T_0 and 1, so that the piecewise-cubic input functions are smooth inside every step
-and the method keeps its order. In ``prescribed_area`` mode a(T), the masses and the
-inlet area depend on T only and are evaluated once per pass for all cases.
+and the method keeps its order. The velocity is integrated by its horizontal and
+vertical components, in which the equations of motion need no trigonometric
+function (see :meth:`_Chunk._integrate`), and the stages evaluate the coefficients
+of :class:`~parashock.physics.dynamics.Motion`. In ``prescribed_area`` mode a(T),
+the masses and the inlet area depend on T only: on a grid shared by the cases (a
+fixed T_0) their coefficients are evaluated once per chunk and serve every pass of
+the filling-time iteration.
 
 The filling time is found per case by a safeguarded secant iteration on the same
 continuity condition as the reference solver: ``prescribed_area``,
@@ -49,6 +54,7 @@ from parashock.physics.dynamics import (
     initial_phase_end,
     knacke_filling_time,
     mass_terms,
+    motion,
 )
 
 __all__ = ["solve_batch"]
@@ -108,6 +114,26 @@ def _pp_diagonal(spline, T, pair):
     return out
 
 
+def _gravity_shares(cases: Cases):
+    """Gravity's shares along (u, w): (0, 1) free, cos(theta) (sin, cos) fixed.
+
+    ``None`` for the horizontal share when every trajectory is free.
+    """
+    sin0, cos0 = np.sin(cases.trajectory_angle), np.cos(cases.trajectory_angle)
+    along_w = np.where(cases.free, 1.0, cos0 * cos0)
+    if cases.all_free:
+        return None, along_w
+    return np.where(cases.free, 0.0, sin0 * cos0), along_w
+
+
+def _stage_times(nodes: np.ndarray) -> np.ndarray:
+    """RK4 stage times of shared nodes: P[2j] = T_j, P[2j+1] = (T_j + T_j+1)/2."""
+    stage_t = np.empty(2 * nodes.size - 1)
+    stage_t[0::2] = nodes
+    stage_t[1::2] = 0.5 * (nodes[:-1] + nodes[1:])
+    return stage_t
+
+
 def _refine(points: np.ndarray, steps: int) -> np.ndarray:
     """Subdivide each interval of ``points`` into ``steps`` equal steps."""
     fractions = np.arange(steps) / steps
@@ -131,6 +157,7 @@ class _Chunk:
         self.fill_start, self.volume_gain = filling_start(
             cases, stack.a0[pair], stack.a_max[pair]
         )
+        self._terms_cache: dict = {}
 
     # ------------------------------------------------------------------ nodes
 
@@ -211,58 +238,201 @@ class _Chunk:
         dfill = values["inlet"] * values["phi"] * v
         return (tf * dyn.dv_dt, tf * dyn.dtheta_dt, dfill), dyn, a
 
-    def integrate(self, kind, nodes, y0, tf, cases, pair, store):
-        """RK4 over the nodes; returns node states (3, n, K) or the end state."""
+    def integrate(self, kind, nodes, y0, tf, cases, pair, store, index=None):
+        """RK4 over the nodes; returns node states (3, n, K) or the end state.
+
+        ``cases`` are the chunk's cases at ``index`` (``None``: all of them).
+        """
         n = cases.n
         shared = nodes.ndim == 1
-        k_count = nodes.shape[-1]
+        if kind != OPEN and not self.continuity and shared:
+            # the stage terms of a shared grid serve every pass: computed once
+            key = (kind, nodes.tobytes())
+            if key not in self._terms_cache:
+                values = self.stage_values(kind, _stage_times(nodes), self.cases, self.pair)
+                self._terms_cache[key] = self.known_area_terms(kind, values, self.cases)
+            terms = self._terms_cache[key]
+            if index is not None:
+                terms = {k: None if t is None else t[:, index] for k, t in terms.items()}
+            return self._integrate(nodes, self._known_stages(terms, tf), y0, cases, store)
         # stage times: nodes and midpoints interleaved, P[2j] = T_j, P[2j+1] = T_j+h/2
         if shared:
-            stage_t = np.empty(2 * k_count - 1)
-            stage_t[0::2] = nodes
-            stage_t[1::2] = 0.5 * (nodes[:-1] + nodes[1:])
+            stage_t = _stage_times(nodes)
             values = self.stage_values(kind, stage_t, cases, pair)
         else:
-            stage_t = np.empty((n, 2 * k_count - 1))
+            stage_t = np.empty((n, 2 * nodes.shape[-1] - 1))
             stage_t[:, 0::2] = nodes
             stage_t[:, 1::2] = 0.5 * (nodes[:, :-1] + nodes[:, 1:])
             values = self.stage_values(kind, stage_t.T, cases, pair)
+        if kind == OPEN or not self.continuity:
+            stages = self._known_stages(self.known_area_terms(kind, values, cases), tf)
+        else:
+            times = stage_t if shared else stage_t.T
+            stages = self._continuity_stages(kind, times, values, tf, cases)
+        return self._integrate(nodes, stages, y0, cases, store)
 
-        def at(p):
-            return _stage_row(values, p)
+    def known_area_terms(self, kind, values, cases):
+        """The motion's coefficients at the stages of a segment whose canopy is known.
 
-        def t_at(p):
-            return stage_t[p] if shared else stage_t[:, p]
+        In ``prescribed_area`` mode (and on the open canopy in both modes) a(T), the
+        masses and the inlet area do not depend on the state, so the coefficients
+        of the equation of motion (:class:`~parashock.physics.dynamics.Motion`) are
+        evaluated once for every stage of the pass (with t_f = 1: ``inertia`` is
+        the T-rate k_m t_f, free of t_f, and ``weight`` and ``drag`` are free of it).
 
-        y = [np.array(c, dtype=float) for c in y0]
+        Returns
+        -------
+        dict
+            ``g_u`` (``None`` when every trajectory is free), ``g_w`` [m/s^2],
+            ``drag`` [1/m], ``inertia`` [-] and ``flow`` = S_in phi [m^2] (``None``
+            on the open canopy), each ``(stages, n)`` or ``(n,)``.
+        """
+        if kind == OPEN:
+            one = np.ones(cases.n)
+            masses = mass_terms(
+                cases, 1.0, one, 0.0 * one, inflating=True, open_canopy=True
+            )
+            terms = motion(cases, one, masses, 1.0, inflating=True)
+            flow = None
+        else:
+            terms = motion(
+                cases, values["a"], values["masses"], 1.0, inflating=kind != INITIAL
+            )
+            flow = values["inlet"] * values["phi"]  # dfill/dT = S_in phi v
+        along_u, along_w = _gravity_shares(cases)
+        return {
+            "g_u": None if along_u is None else terms.weight * along_u,
+            "g_w": terms.weight * along_w,
+            "drag": terms.drag,
+            "inertia": terms.inflow,
+            "flow": flow,
+        }
+
+    @staticmethod
+    def _known_stages(terms, tf):
+        """``stage(p, v, fill)`` of a known canopy: rows of the terms scaled by t_f."""
+        gu = None if terms["g_u"] is None else tf * terms["g_u"]
+        gw, drag = tf * terms["g_w"], tf * terms["drag"]
+        inertia, flow = terms["inertia"], terms["flow"]
+
+        def row(array, p):
+            return array if array.ndim == 1 else array[p]
+
+        def stage(p, v, fill):
+            dfill = 0.0 if flow is None else flow[p] * v
+            u_term = None if gu is None else row(gu, p)
+            return u_term, row(gw, p), row(drag, p), row(inertia, p), dfill
+
+        return stage
+
+    def _continuity_stages(self, kind, times, values, tf, cases):
+        """``stage(p, v, Dp)`` of a continuity-driven canopy (Eqs. 4, 6, 11).
+
+        The canopy follows the state Dp, so the motion's coefficients are evaluated
+        at every stage.
+        """
+        inflating = kind != INITIAL
+        phi = values["phi"]
+        along_u, along_w = _gravity_shares(cases)
+
+        def stage(p, v, fill):
+            a, a_rate, dfill = continuity_area(cases, fill, phi[p], v, tf)
+            masses = mass_terms(cases, times[p], a, a_rate, inflating=inflating)
+            terms = motion(cases, a, masses, tf, inflating=inflating)
+            weight = tf * terms.weight
+            u_term = None if along_u is None else weight * along_u
+            return u_term, weight * along_w, tf * terms.drag, tf * terms.inflow, dfill
+
+        return stage
+
+    def _integrate(self, nodes, stage, y0, cases, store):
+        """RK4 in T over the nodes, the velocity by its components.
+
+        The velocity is integrated by its components along the horizontal and the
+        vertical, u = v sin(theta) and w = v cos(theta), in which Eqs. 2-3 (13-14)
+        read::
+
+            du/dt = g_u - K u,   dw/dt = g_w - K w,   K = k_d v + k_m
+
+        with (g_u, g_w) = k_g (0, 1) on a free trajectory and k_g cos(theta_0)
+        (sin(theta_0), cos(theta_0)) on a fixed one, where v is the speed along the
+        path (signed: a reversal is a stop): the same system as in (v, theta),
+        without trigonometric functions at the stages. ``stage(p, v, fill)`` gives
+        the coefficients at stage ``p`` scaled by t_f (so that the rates are
+        d/dT), and d(fill)/dT. The node states are returned as (v, theta, fill),
+        theta = atan2(u, w) (theta_0 on a fixed trajectory).
+
+        Returns
+        -------
+        tuple
+            Node states ``(3, n, K)`` (``store``) or the end state ``(3, n)``, and
+            the T at which each case stopped (inf where it did not).
+        """
+        n = cases.n
+        shared = nodes.ndim == 1
+        k_count = nodes.shape[-1]
+        v0, theta0, fill0 = (np.array(c, dtype=float) for c in y0)
+        sin0, cos0 = np.sin(theta0), np.cos(theta0)
+
+        def speed(u, w):
+            # along the path: signed on a fixed trajectory (negative once reversed)
+            if cases.all_free:
+                return np.sqrt(u * u + w * w)
+            along = u * sin0 + w * cos0
+            if cases.all_fixed:
+                return along
+            return np.where(cases.free, np.sqrt(u * u + w * w), along)
+
+        def rates(p, u, w, fill):
+            v = speed(u, w)
+            g_u, g_w, drag, inertia, dfill = stage(p, v, fill)
+            k = drag * v + inertia
+            du = -k * u if g_u is None else g_u - k * u
+            return v, du, g_w - k * w, dfill
+
+        def node_state(v, u, w, fill):
+            theta = theta0 if cases.all_fixed else np.arctan2(u, w)
+            if not (cases.all_free or cases.all_fixed):
+                theta = np.where(cases.free, theta, theta0)
+            return v, theta, fill
+
+        u, w, fill, v = v0 * sin0, v0 * cos0, fill0, v0
         stalled = np.full(n, np.inf)
+        floor = 1e-6 * cases.snatch_velocity
         if store:
             out = np.empty((3, n, k_count))
-            out[:, :, 0] = y
+            out[:, :, 0] = (v0, theta0, fill0)
         for j in range(k_count - 1):
             h = nodes[j + 1] - nodes[j] if shared else nodes[:, j + 1] - nodes[:, j]
-            v1, v2, v4 = at(2 * j), at(2 * j + 1), at(2 * j + 2)
-            t1, t2, t4 = t_at(2 * j), t_at(2 * j + 1), t_at(2 * j + 2)
-            k1, _, _ = self.derivatives(kind, t1, y, tf, v1, cases)
-            k2, _, _ = self.derivatives(
-                kind, t2, [y[i] + 0.5 * h * k1[i] for i in range(3)], tf, v2, cases
-            )
-            k3, _, _ = self.derivatives(
-                kind, t2, [y[i] + 0.5 * h * k2[i] for i in range(3)], tf, v2, cases
-            )
-            k4, _, _ = self.derivatives(
-                kind, t4, [y[i] + h * k3[i] for i in range(3)], tf, v4, cases
-            )
-            y = [y[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(3)]
-            bad = ~(y[0] > 1e-6 * cases.snatch_velocity)
+            half = 0.5 * h
+            p1, p2, p4 = 2 * j, 2 * j + 1, 2 * j + 2
+            _, du1, dw1, df1 = rates(p1, u, w, fill)
+            _, du2, dw2, df2 = rates(p2, u + half * du1, w + half * dw1, fill + half * df1)
+            _, du3, dw3, df3 = rates(p2, u + half * du2, w + half * dw2, fill + half * df2)
+            _, du4, dw4, df4 = rates(p4, u + h * du3, w + h * dw3, fill + h * df3)
+            sixth = h / 6
+            u = u + sixth * (du1 + 2 * (du2 + du3) + du4)
+            w = w + sixth * (dw1 + 2 * (dw2 + dw3) + dw4)
+            fill = fill + sixth * (df1 + 2 * (df2 + df3) + df4)
+            v = speed(u, w)
+            # stopped: the speed at the floor, or (free flight) a horizontal velocity
+            # reversed within one step, which drag alone cannot do
+            bad = ~(v > floor)
+            if not cases.all_fixed:
+                bad |= cases.free & (u < 0)
             if np.any(bad):
                 newly = bad & ~np.isfinite(stalled)
-                stalled[newly] = t4 if shared else t4[newly]
-                y[0] = np.where(bad, 1e-6 * cases.snatch_velocity, y[0])
-                y[1] = np.where(np.isfinite(y[1]), y[1], 0.0)
+                stalled[newly] = nodes[j + 1] if shared else nodes[newly, j + 1]
+                # a stalled case has failed; its state is held finite
+                u = np.where(bad, floor * sin0, u)
+                w = np.where(bad, floor * cos0, w)
+                v = np.where(bad, floor, v)
+                fill = np.where(np.isfinite(fill), fill, fill0)
             if store:
-                out[:, :, j + 1] = y
-        return (out if store else np.array(y)), stalled
+                out[:, :, j + 1] = node_state(v, u, w, fill)
+        if store:
+            return out, stalled
+        return np.array(node_state(v, u, w, fill)), stalled
 
     # ----------------------------------------------------------- filling time
 
@@ -278,7 +448,8 @@ class _Chunk:
         for kind, lo, hi in ((INITIAL, 0.0, t0), (INFLATION, t0, 1.0)):
             if np.all(np.asarray(hi) <= np.asarray(lo)):
                 continue
-            y, s = self.integrate(kind, self.nodes(lo, hi), y, tf, cases, pair, False)
+            nodes = self.nodes(lo, hi)
+            y, s = self.integrate(kind, nodes, y, tf, cases, pair, False, index)
             stalled = np.minimum(stalled, s)
         if self.continuity:
             r = y[2] / cases.geometry.max_projected_diameter - 1.0

@@ -42,6 +42,8 @@ __all__ = [
     "OPEN",
     "Cases",
     "Dynamics",
+    "Motion",
+    "motion",
     "dynamics",
     "mass_terms",
     "continuity_rate",
@@ -284,6 +286,93 @@ def mass_terms(cases: Cases, T, area_ratio, area_rate, *, inflating, open_canopy
     return np.where(inflating, m_i, zero), np.where(inflating, m_a, zero), rate
 
 
+@dataclass
+class Motion:
+    """The equation of motion at given canopy terms, as three coefficients.
+
+    With the total mass m_T = m_l + m_p + m_i + m_a, Eqs. 2-3 (and 13-14, where
+    m_i = m_a = 0) read::
+
+        dv/dt     = k_g cos(theta) - (k_d v + k_m) v
+        dtheta/dt = -k_g sin(theta) / v
+
+    The coefficients depend on the canopy (a, da/dT) and t_f, not on the state
+    (v, theta): a solver that knows a(T) beforehand (``prescribed_area``) evaluates
+    them once per pass for every stage of its integration.
+
+    Attributes
+    ----------
+    weight : numpy.ndarray
+        k_g = (m_l + m_p) g / m_T. [m/s^2]
+    drag : numpy.ndarray
+        k_d = rho [(C_D S)_l + C_Dp Sp] / (2 m_T), the canopy's drag area replaced
+        by ``initial_drag_area`` in the initial phase when that option is set. [1/m]
+    inflow : numpy.ndarray
+        k_m = (dm_i/dT + dm_a/dT) / (t_f m_T), the momentum given to the air taken
+        up. [1/s]
+    total_mass : numpy.ndarray
+        m_T. [kg]
+    """
+
+    weight: np.ndarray
+    drag: np.ndarray
+    inflow: np.ndarray
+    total_mass: np.ndarray
+
+    def acceleration(self, v, cos_theta):
+        """dv/dt = k_g cos(theta) - (k_d v + k_m) v (Eqs. 2, 13). [m/s^2]"""
+        return self.weight * cos_theta - (self.drag * v + self.inflow) * v
+
+    def turn_rate(self, v, sin_theta):
+        """dtheta/dt = -k_g sin(theta) / v (Eqs. 3, 14). [rad/s]"""
+        return -self.weight * sin_theta / v
+
+
+def motion(cases: Cases, area_ratio, masses, filling_time, *, inflating) -> Motion:
+    """The coefficients of the equation of motion (Eqs. 2, 3, 13, 14).
+
+    Parameters
+    ----------
+    cases : Cases
+        Per-case constants (arrays broadcast against the canopy terms).
+    area_ratio : array_like
+        a. [-]
+    masses : tuple
+        ``(m_i, m_a, dm/dT)`` from :func:`mass_terms`. [kg]
+    filling_time : array_like
+        t_f. [s]
+    inflating : bool or array_like of bool
+        ``False`` in the initial phase, ``True`` from T_0 on.
+
+    Returns
+    -------
+    Motion
+
+    References
+    ----------
+    .. [1] H. G. Heinrich and D. P. Saari, "Parachute opening shock calculations
+       with experimentally established input functions", Journal of Aircraft
+       15(2), 1978, Eqs. 2, 3, 13 and 14.
+    """
+    m_i, m_a, dm_dT = masses
+    m_total = cases.system_mass + m_i + m_a
+    canopy = cases.drag_coefficient * (area_ratio * cases.max_projected_area)
+    initial_area = cases.options.initial_drag_area
+    if initial_area is None:
+        drag_area = canopy
+    elif isinstance(inflating, bool | np.bool_):
+        drag_area = canopy if inflating else initial_area
+    else:
+        drag_area = np.where(inflating, canopy, initial_area)
+    half_rho = 0.5 * cases.air_density
+    return Motion(
+        weight=cases.system_mass * cases.gravity / m_total,
+        drag=half_rho * (cases.load_drag_area + drag_area) / m_total,
+        inflow=dm_dT / filling_time / m_total,
+        total_mass=m_total,
+    )
+
+
 def dynamics(
     cases: Cases,
     T,
@@ -333,37 +422,24 @@ def dynamics(
        with experimentally established input functions", Journal of Aircraft
        15(2), 1978, Eqs. 2, 3, 5, 13 and 14.
     """
-    options = cases.options
-    m_sys = cases.system_mass
-    q = 0.5 * cases.air_density * v * v
-    sp = area_ratio * cases.max_projected_area
-    drag_load = q * cases.load_drag_area
-    drag_canopy = q * cases.drag_coefficient * sp
-    if options.initial_drag_area is not None:
-        drag_initial = q * options.initial_drag_area
-    else:
-        drag_initial = drag_canopy
-    g_cos = cases.gravity * np.cos(theta)
     if masses is None:
         masses = mass_terms(
             cases, T, area_ratio, area_rate, inflating=inflating, open_canopy=open_canopy
         )
     m_i, m_a, dm_dT = masses
-    mass_rate = dm_dT / filling_time
-    m_total = m_sys + m_i + m_a
-    if isinstance(inflating, bool | np.bool_):
-        drag = drag_load + (drag_canopy if inflating else drag_initial)
-    else:
-        drag = drag_load + np.where(inflating, drag_canopy, drag_initial)
-    dv_dt = (m_sys * g_cos - drag - v * mass_rate) / m_total
+    terms = motion(cases, area_ratio, masses, filling_time, inflating=inflating)
+    cos_theta = np.cos(theta)
+    dv_dt = terms.acceleration(v, cos_theta)
     if cases.all_fixed:
         dtheta_dt = np.zeros_like(dv_dt)
     else:
-        dtheta_dt = -m_sys * cases.gravity * np.sin(theta) / (m_total * v)
+        dtheta_dt = terms.turn_rate(v, np.sin(theta))
         if not cases.all_free:
             dtheta_dt = np.where(cases.free, dtheta_dt, 0.0)
-    force = cases.suspended_mass * (g_cos - dv_dt) - drag_load
-    return Dynamics(dv_dt, dtheta_dt, force, m_i, m_a, sp, mass_rate)
+    drag_load = 0.5 * cases.air_density * v * v * cases.load_drag_area
+    force = cases.suspended_mass * (cases.gravity * cos_theta - dv_dt) - drag_load
+    sp = area_ratio * cases.max_projected_area
+    return Dynamics(dv_dt, dtheta_dt, force, m_i, m_a, sp, dm_dT / filling_time)
 
 
 def continuity_rate(cases: Cases, diameter, inflow_ratio, v, *, hold: bool = False):

@@ -95,8 +95,8 @@ def _shape(dp, d0, ls, cap: Cap, check: bool):
     if check:
         _check_domain(dp, d0, ls, s, cap)
     d = ls * dp / s
-    h_outer = _height(s**2 - dp**2 / 4, s)
-    h_inner = _height(ls**2 - d**2 / 4, ls)
+    h_outer = _height(s * s - dp * dp / 4, s)
+    h_inner = _height(ls * ls - d * d / 4, ls)
     return dp, s, d, h_outer, h_inner
 
 
@@ -114,9 +114,11 @@ def _height(squared, scale):
     """
     squared = np.asarray(squared, dtype=float)
     height = np.sqrt(np.maximum(squared, 0.0))
-    outside = squared < -_ROUND_OFF * np.asarray(scale, dtype=float) ** 2
-    if outside.any():
-        height = np.where(outside, np.nan, height)
+    if squared.min(initial=0.0) < 0:
+        scale = np.asarray(scale, dtype=float)
+        outside = squared < -_ROUND_OFF * scale * scale
+        if outside.any():
+            height = np.where(outside, np.nan, height)
     return height
 
 
@@ -348,20 +350,25 @@ class CanopyGeometry:
         k_a = self.cap.arc_coefficient
         k_v = self.cap.volume_coefficient
         # dd/dDp = Ls (Ls + D0/2) / s^2 ; ds/dDp = -k_a
-        dd = ls * (ls + self.nominal_diameter / 2) / s**2
+        dd = ls * (ls + self.nominal_diameter / 2) / (s * s)
         with np.errstate(divide="ignore", invalid="ignore"):
-            dh_outer = np.where(h_outer > 0, (-k_a * s - dp / 4) / h_outer, -np.inf)
-            dh_inner = np.where(h_inner > 0, (-d / 4) * dd / h_inner, -np.inf)
-        volume = np.pi / 12 * (k_v * dp**3 + dp**2 * h_outer - d**2 * h_inner)
+            # dh/dDp is -inf where a height is 0 (the domain's edge)
+            dh_outer = (-k_a * s - dp / 4) / h_outer
+            dh_inner = (-d / 4) * dd / h_inner
+        if not (np.all(h_outer > 0) and np.all(h_inner > 0)):
+            dh_outer = np.where(h_outer > 0, dh_outer, -np.inf)
+            dh_inner = np.where(h_inner > 0, dh_inner, -np.inf)
+        dp2, d2 = dp * dp, d * d
+        volume = np.pi / 12 * (k_v * dp2 * dp + dp2 * h_outer - d2 * h_inner)
         dvolume = (
             np.pi
             / 12
             * (
-                3 * k_v * dp**2
+                3 * k_v * dp2
                 + 2 * dp * h_outer
-                + dp**2 * dh_outer
+                + dp2 * dh_outer
                 - 2 * d * dd * h_inner
-                - d**2 * dh_inner
+                - d2 * dh_inner
             )
         )
-        return d, np.pi * d**2 / 4, volume, dvolume
+        return d, np.pi / 4 * d2, volume, dvolume
