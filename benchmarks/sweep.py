@@ -8,6 +8,10 @@ speed-up from 1 to 2 workers, that the rows are identical, and the peak resident
 memory of the process (and of each worker) for the in-process run.
 
     python benchmarks/sweep.py [--cases 100000] [--chunk 4096] [--mode prescribed_area]
+                               [--runs 0,1,2]   # 0: in process; N: N local workers
+
+``--cases 1000000 --runs 2`` is the 10^6-case sweep on two workers, with the peak
+memory of the main process and of each worker.
 """
 
 from __future__ import annotations
@@ -62,7 +66,14 @@ def main(argv=None) -> None:
     parser.add_argument("--cases", type=int, default=100_000)
     parser.add_argument("--chunk", type=int, default=4096)
     parser.add_argument("--mode", default="prescribed_area")
+    parser.add_argument(
+        "--runs",
+        default="0,1,2",
+        help="comma-separated: 0 in process, N on N local workers (default 0,1,2)",
+    )
     args = parser.parse_args(argv)
+    plan = [int(r) for r in args.runs.split(",")]
+    labels = {0: "in process", 1: "1 worker"}
     pair = read_functions(shipped_functions_path(args.mode))
     options = ModelOptions(mode=args.mode)
     with tempfile.TemporaryDirectory() as tmp:
@@ -71,43 +82,64 @@ def main(argv=None) -> None:
         spec_path.write_text(SPEC.format(cases=args.cases))
         spec = read_spec(spec_path)
         runs = {}
-        for label, workers in (("in process", None), ("1 worker", 1), ("2 workers", 2)):
+        for workers in plan:
+            label = labels.get(workers, f"{workers} workers")
             out = tmp / f"{label.replace(' ', '-')}.parquet"
             start = time.perf_counter()
-            if workers is None:
+            if workers == 0:
                 sweep(pair, spec=spec, options=options, out=out, chunk=args.chunk)
-                memory = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+                memory = peak_rss_mib()
             else:
                 _run_on_cluster(pair, spec, options, out, args.chunk, workers)
-            runs[label] = (time.perf_counter() - start, out)
-            if workers is None:
+            runs[workers] = (time.perf_counter() - start, out)
+            if workers == 0:
                 print(f"peak RSS of the in-process sweep: {memory:.0f} MiB")
-        base = pd.read_parquet(runs["in process"][1])
-        for label, (seconds, out) in runs.items():
+            size = out.stat().st_size / 2**20
+            print(f"{label}: {args.cases:,} cases written to {size:.0f} MiB of Parquet")
+        base = pd.read_parquet(runs[plan[0]][1])
+        for workers, (seconds, out) in runs.items():
             rate = args.cases / seconds
-            workers = 2 if label.startswith("2") else 1
             same = pd.read_parquet(out).equals(base)
             print(
-                f"{label:11s} {args.cases:,} cases in {seconds:7.1f} s: "
-                f"{rate:8,.0f} cases/s, {rate / workers:6,.0f} per worker, "
-                f"rows identical: {same}"
+                f"{labels.get(workers, f'{workers} workers'):11s} {args.cases:,} cases in "
+                f"{seconds:7.1f} s: {rate:8,.0f} cases/s, {rate / max(workers, 1):6,.0f} "
+                f"per worker, rows identical to the first run's: {same}"
             )
-        one, two = runs["1 worker"][0], runs["2 workers"][0]
-        print(f"speed-up from 1 to 2 workers: {one / two:.2f}x")
-        per_case = runs["in process"][0] / args.cases
-        print(f"10^6 cases in process at this rate: {per_case * 1e6 / 60:.1f} min")
+        if 1 in runs and 2 in runs:
+            print(f"speed-up from 1 to 2 workers: {runs[1][0] / runs[2][0]:.2f}x")
+        for workers, (seconds, _) in runs.items():
+            minutes = seconds / args.cases * 1e6 / 60
+            label = labels.get(workers, f"{workers} workers")
+            print(f"10^6 cases, {label}: {minutes:.1f} min")
+
+
+def peak_rss_mib() -> float:
+    """This process's peak resident memory. [MiB]
+
+    VmHWM of /proc/self/status where there is one: ``ru_maxrss`` is inherited across
+    fork and exec, so a worker spawned by a large process would report its parent's.
+    """
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _run_on_cluster(pair, spec, options, out, chunk, workers) -> None:
-    """A local cluster started (and timed) with the sweep; 1 worker keeps 1 core."""
-    from distributed import Client, LocalCluster
+    """The package's local cluster, started (and timed) with the sweep.
 
-    with (
-        LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+    ``parashock.cluster.local_cluster``, as ``--workers N`` starts it (1 worker too:
+    the CLI runs ``--workers 1`` in process).
+    """
+    from distributed import Client
+
+    from parashock.cluster import local_cluster
+
+    with local_cluster(workers) as cluster, Client(cluster) as client:
         sweep(
             pair,
             spec=spec,
@@ -116,9 +148,12 @@ def _run_on_cluster(pair, spec, options, out, chunk, workers) -> None:
             chunk=chunk,
             scheduler=client.scheduler.address,
         )
-        usage = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
-        peak = max(usage.values()) / 1024
-        print(f"peak RSS of a worker ({workers} workers): {peak:.0f} MiB")
+        peak = max(client.run(peak_rss_mib).values())
+        main_peak = peak_rss_mib()
+        print(
+            f"peak RSS of a worker ({workers} workers): {peak:.0f} MiB; of the main "
+            f"process so far: {main_peak:.0f} MiB"
+        )
 
 
 if __name__ == "__main__":

@@ -33,6 +33,10 @@ CASES = [
     case(64, 2200, 205, 1.1, parachute_mass=30.0),
     case(100, 5410, 156, 1.05, load_drag_area=2.0),
     case(28, 439, 225, 1.02, trajectory_angle=math.radians(60)),
+    # a vertical drop (no horizontal velocity) and a load still rising at snatch:
+    # the batch solver's velocity components at their edges
+    case(28, 200, 306, 1.0, trajectory_angle=0.0),
+    case(28, 439, 225, 1.02, trajectory_angle=math.radians(120)),
 ]
 
 
@@ -72,6 +76,19 @@ def test_histories_match_the_reference(truth_pair, usaf44):
     np.testing.assert_allclose(
         smooth["force"], ref.history["force"], rtol=1e-6, atol=1e-6 * ref.max_force
     )
+    # the angle, which the batch solver recovers from the velocity's components
+    np.testing.assert_allclose(
+        smooth["trajectory_angle"], ref.history["trajectory_angle"], rtol=0, atol=1e-7
+    )
+
+
+def test_a_fixed_trajectory_keeps_its_angle_exactly(truth_pair, usaf44):
+    fixed = usaf44.replace(trajectory="fixed", trajectory_angle=math.radians(70))
+    batch = solve_batch(truth_pair, [usaf44, fixed])
+    assert np.all(batch.history(1)["trajectory_angle"] == math.radians(70))
+    # the free load turns downwards from its start
+    free = batch.history(0)["trajectory_angle"].to_numpy()
+    assert free[0] == usaf44.trajectory_angle and np.all(np.diff(free) <= 1e-15)
 
 
 def test_per_case_functions_and_imposed_filling_time(truth_pair, usaf44):

@@ -1,5 +1,6 @@
 """Sweeps and Monte Carlo dispersions: specs, distributions, Dask execution, outputs."""
 
+import os
 import textwrap
 
 import h5py
@@ -108,14 +109,19 @@ def test_identical_whatever_the_chunk_and_the_workers(in_process):
 
 
 def test_submits_to_a_running_scheduler_by_address(in_process):
-    from distributed import LocalCluster
+    from distributed import Client
+
+    from parashock.cluster import local_cluster
 
     spec, rows, _ = in_process
-    with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
+    with local_cluster(1) as cluster:
         remote, _ = sweep(PAIR, spec=spec, chunk=100, scheduler=cluster.scheduler_address)
+        # the package's workers keep glibc's trim threshold, and one BLAS thread
+        with Client(cluster) as client:
+            environ = client.run(lambda: dict(os.environ))
     pd.testing.assert_frame_equal(remote, rows)
+    (worker,) = environ.values()
+    assert "MALLOC_TRIM_THRESHOLD_" not in worker and worker["OMP_NUM_THREADS"] == "1"
 
 
 def test_outputs_hold_the_rows(in_process, tmp_path):

@@ -13,10 +13,34 @@ from contextlib import contextmanager
 
 from parashock.exceptions import OptionsError
 
-__all__ = ["dask_client", "run_all", "SCHEDULER_TIMEOUT"]
+__all__ = ["dask_client", "local_cluster", "run_all", "SCHEDULER_TIMEOUT"]
 
 SCHEDULER_TIMEOUT = "10s"
 """How long to try reaching a scheduler given by address before giving up."""
+
+
+def local_cluster(workers: int):
+    """A local dask.distributed cluster of ``workers`` single-threaded processes.
+
+    Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, so that freed memory
+    goes back to the system at once; the batch solver frees and takes arrays of
+    30-500 KiB at every step, and the pages faulted back cost 30 % of a sweep's time
+    (1,430 against 2,020 cases/s on one worker). These workers keep glibc's own
+    threshold, and Dask's other settings (one thread for OpenMP, MKL, OpenBLAS).
+    """
+    import dask
+    from distributed import LocalCluster
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=50,
+        )
 
 
 @contextmanager
@@ -26,7 +50,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         yield None
         return
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         raise OptionsError(
             "--workers and --scheduler need Dask: pip install 'parashock[distributed]'"
@@ -43,13 +67,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         finally:
             client.close()
         return
-    cluster = LocalCluster(
-        n_workers=int(workers),
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=50,
-    )
+    cluster = local_cluster(int(workers))
     client = Client(cluster)
     try:
         yield client

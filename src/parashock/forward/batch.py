@@ -114,6 +114,15 @@ def _pp_diagonal(spline, T, pair):
     return out
 
 
+_SCALED = ("g_u", "g_w", "drag")
+"""The stage terms that scale with t_f (the others are T-rates already)."""
+
+
+def _scaled(terms: dict, tf) -> dict:
+    """The stage terms of :meth:`_Chunk.known_area_terms` scaled by t_f."""
+    return {k: t * tf if (t is not None and k in _SCALED) else t for k, t in terms.items()}
+
+
 def _gravity_shares(cases: Cases):
     """Gravity's shares along (u, w): (0, 1) free, cos(theta) (sin, cos) fixed.
 
@@ -158,6 +167,7 @@ class _Chunk:
             cases, stack.a0[pair], stack.a_max[pair]
         )
         self._terms_cache: dict = {}
+        self._buffers: dict = {}
 
     # ------------------------------------------------------------------ nodes
 
@@ -251,10 +261,8 @@ class _Chunk:
             if key not in self._terms_cache:
                 values = self.stage_values(kind, _stage_times(nodes), self.cases, self.pair)
                 self._terms_cache[key] = self.known_area_terms(kind, values, self.cases)
-            terms = self._terms_cache[key]
-            if index is not None:
-                terms = {k: None if t is None else t[:, index] for k, t in terms.items()}
-            return self._integrate(nodes, self._known_stages(terms, tf), y0, cases, store)
+            terms = self._pass_terms(key, tf, index)
+            return self._integrate(nodes, self._known_stages(terms), y0, cases, store)
         # stage times: nodes and midpoints interleaved, P[2j] = T_j, P[2j+1] = T_j+h/2
         if shared:
             stage_t = _stage_times(nodes)
@@ -265,7 +273,9 @@ class _Chunk:
             stage_t[:, 1::2] = 0.5 * (nodes[:, :-1] + nodes[:, 1:])
             values = self.stage_values(kind, stage_t.T, cases, pair)
         if kind == OPEN or not self.continuity:
-            stages = self._known_stages(self.known_area_terms(kind, values, cases), tf)
+            stages = self._known_stages(
+                _scaled(self.known_area_terms(kind, values, cases), tf)
+            )
         else:
             times = stage_t if shared else stage_t.T
             stages = self._continuity_stages(kind, times, values, tf, cases)
@@ -308,11 +318,37 @@ class _Chunk:
             "flow": flow,
         }
 
+    def _pass_terms(self, key, tf, index):
+        """The cached stage terms of the cases at ``index``, scaled by their t_f.
+
+        Written into buffers that every pass reuses: a pass takes no fresh memory
+        (whose first touch, page by page, costs as much as the copy).
+        """
+        terms = self._terms_cache[key]
+        stages, n = terms["g_w"].shape
+        m = n if index is None else len(index)
+        buffers = self._buffers.setdefault(
+            key, {k: np.empty(stages * n) for k, t in terms.items() if t is not None}
+        )
+        out = {}
+        for k, t in terms.items():
+            if t is None or (index is None and k not in _SCALED):
+                out[k] = t
+                continue
+            b = buffers[k][: stages * m].reshape(stages, m)
+            if index is None:
+                np.multiply(t, tf, out=b)
+            else:
+                np.take(t, index, axis=1, out=b)
+                if k in _SCALED:
+                    np.multiply(b, tf, out=b)
+            out[k] = b
+        return out
+
     @staticmethod
-    def _known_stages(terms, tf):
-        """``stage(p, v, fill)`` of a known canopy: rows of the terms scaled by t_f."""
-        gu = None if terms["g_u"] is None else tf * terms["g_u"]
-        gw, drag = tf * terms["g_w"], tf * terms["drag"]
+    def _known_stages(terms):
+        """``stage(p, v, fill)`` of a known canopy from its t_f-scaled terms."""
+        gu, gw, drag = terms["g_u"], terms["g_w"], terms["drag"]
         inertia, flow = terms["inertia"], terms["flow"]
 
         def row(array, p):
@@ -788,9 +824,9 @@ def solve_batch(
         ``continuity`` mode.
     steps_per_interval : int, optional
         RK4 steps per interval of the function table (default 4: on the 0.01
-        grid F_max, peak time and t_f agree with the reference solver to ~1e-7
-        even for light loads whose peak comes early; 2 is ~16 times less exact and
-        twice as fast).
+        grid, over the paper's range of cases, F_max agrees with the reference
+        solver to 5e-9, t_f to 6e-10 and the peak time to 2e-8 of t_f; 2 is ~16
+        times less exact and twice as fast).
     histories : bool, optional
         Return the histories at the solver's nodes (``False`` for summaries only).
     errors : {"raise", "report"}, optional
