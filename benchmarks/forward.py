@@ -4,14 +4,17 @@
 ft/s, canopy loadings 0.05-1 lbf/ft^2, altitudes 0-10,000 ft) are solved by the
 batch solver. A random sample of them is solved case by case, in the same process:
 
-- by the package's reference solver (solve_ivp, DOP853, rtol 1e-10, filling-time
-  root to 1e-13): the tight reference every accuracy below is measured against;
+- by the package's reference solver (solve_ivp, DOP853) at rtol 1e-12: the truth
+  every accuracy below is measured against (at its default rtol of 1e-10 its F_max
+  is off by up to 2e-7 in continuity mode, where a peak just before T = 1 is
+  sensitive to t_f; at 1e-12 it agrees with the two methods below to 1e-8);
 - by the fair baseline (``plainfloat.PlainCase``): solve_ivp with a plain-float
-  right-hand side and Brent's root to the integration's own tolerance, first at
-  the reference's rtol 1e-10 (the tight ratio; checked to agree with the reference
-  to 1e-7), then at the loosest rtol of 1e-3 ... 1e-10, with DOP853 or RK45
-  whichever is faster, whose F_max and t_f errors are no larger than the batch
-  solver's (the matched-accuracy ratio: a loop only as accurate as the batch).
+  right-hand side and Brent's root to the integration's own tolerance, checked at
+  rtol 1e-12 to be the same model (F_max and t_f within 1e-8 of the truth); timed at
+  rtol 1e-10, the reference solver's default (the tight ratio), and at the loosest
+  rtol of 1e-3 ... 1e-12, with DOP853 or RK45 whichever is faster, whose F_max and
+  t_f errors are no larger than the batch solver's (the matched-accuracy ratio: a
+  loop only as accurate as the batch).
 
 Prints cases per second of each, the ratios, and the agreements.
 
@@ -93,7 +96,7 @@ def main(argv=None) -> None:
     sample = np.random.default_rng(7).choice(args.cases, size=args.sample, replace=False)
     sample_cases = [all_cases[i] for i in sample]
     start = time.perf_counter()
-    reference = [solve(pair, c, options) for c in sample_cases]
+    reference = [solve(pair, c, options, rtol=1e-12, atol=1e-14) for c in sample_cases]
     reference_rate = args.sample / (time.perf_counter() - start)
     f_ref = np.array([r.max_force for r in reference])
     tf_ref = np.array([r.filling_time for r in reference])
@@ -102,16 +105,18 @@ def main(argv=None) -> None:
         return max(np.max(np.abs(f / f_ref - 1)), np.max(np.abs(tf / tf_ref - 1)))
 
     batch_error = error(batch.max_force[sample], batch.filling_time[sample])
-    tight_time, f_tight, tf_tight = _loop(pair, sample_cases, options, 1e-10, "DOP853")
-    tight_error = error(f_tight, tf_tight)
-    if tight_error > 1e-7:
+    _, f_check, tf_check = _loop(pair, sample_cases, options, 1e-12, "DOP853")
+    same_model = error(f_check, tf_check)
+    if same_model > 1e-8:
         raise SystemExit(
             f"the plain-float baseline disagrees with the reference solver by "
-            f"{tight_error:.1e} at rtol 1e-10: it is not the same model"
+            f"{same_model:.1e} at rtol 1e-12: it is not the same model"
         )
+    tight_time, f_tight, tf_tight = _loop(pair, sample_cases, options, 1e-10, "DOP853")
+    tight_error = error(f_tight, tf_tight)
     tight_rate = args.sample / tight_time
     matched = None
-    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
         found = []
         for method in ("RK45", "DOP853"):
             seconds, f, tf = _loop(pair, sample_cases, options, rtol, method)
@@ -132,14 +137,18 @@ def main(argv=None) -> None:
         f"{batch_rate:,.0f} cases/s ({len(batch.failures)} failed); F_max, t_f error "
         f"{batch_error:.1e}"
     )
-    print(f"reference solver loop    {reference_rate:,.2f} cases/s (numpy right-hand side)")
     print(
-        f"plain-float loop, tight  rtol 1e-10: {tight_rate:,.2f} cases/s (agrees with the "
-        f"reference to {tight_error:.1e})"
+        f"reference solver loop    rtol 1e-12: {reference_rate:,.2f} cases/s (numpy "
+        "right-hand side; the truth)"
+    )
+    print(f"plain-float loop         rtol 1e-12: within {same_model:.1e} of the truth")
+    print(
+        f"plain-float loop, tight  rtol 1e-10: {tight_rate:,.2f} cases/s, error "
+        f"{tight_error:.1e}"
     )
     print(f"throughput ratio         {batch_rate / tight_rate:,.0f}x (tight)")
     if matched is None:
-        print("matched-accuracy loop    no rtol of 1e-3 ... 1e-10 matches the batch")
+        print("matched-accuracy loop    no rtol of 1e-3 ... 1e-12 matches the batch")
     else:
         rtol, rate, method, err = matched
         print(

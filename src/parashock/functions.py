@@ -144,9 +144,19 @@ class InputFunctions:
         self.area_ratio = np.asarray(self.area_ratio, dtype=float).copy()
         self.inflow_ratio = np.asarray(self.inflow_ratio, dtype=float).copy()
         self._validate()
-        self._area = area_interpolant(self.T, self.area_ratio)
-        self._area_rate = self._area.derivative()
-        self._inflow = inflow_interpolant(self.T, self.inflow_ratio)
+        # the interpolants are built when first used: a batch solve stacks the
+        # tables of its pairs and never needs each pair's own
+        self._splines = None
+
+    def _spline(self, which: str):
+        if self._splines is None:
+            area = area_interpolant(self.T, self.area_ratio)
+            self._splines = {
+                "area": area,
+                "area_rate": area.derivative(),
+                "inflow": inflow_interpolant(self.T, self.inflow_ratio),
+            }
+        return self._splines[which]
 
     def _validate(self) -> None:
         def fail(message, column):
@@ -181,27 +191,27 @@ class InputFunctions:
     def area(self, T):
         """Area function a(T) = Sp / Sp_max (1 beyond T = 1). [-]"""
         t = np.asarray(T, dtype=float)
-        return np.where(t > 1.0, 1.0, self._area(np.clip(t, 0.0, 1.0)))
+        return np.where(t > 1.0, 1.0, self._spline("area")(np.clip(t, 0.0, 1.0)))
 
     def area_rate(self, T):
         """da/dT of the interpolant, its left limit at T = 1, and 0 beyond. [-]"""
         t = np.asarray(T, dtype=float)
-        return np.where(t > 1.0, 0.0, self._area_rate(np.clip(t, 0.0, 1.0)))
+        return np.where(t > 1.0, 0.0, self._spline("area_rate")(np.clip(t, 0.0, 1.0)))
 
     def inflow(self, T):
         """Inflow function phi(T) = v_in*/v (phi(1) beyond T = 1). [-]"""
         t = np.asarray(T, dtype=float)
-        return self._inflow(np.clip(t, 0.0, 1.0))
+        return self._spline("inflow")(np.clip(t, 0.0, 1.0))
 
     @property
     def spline_area(self) -> CubicHermiteSpline:
         """The shape-preserving interpolant of the area table."""
-        return self._area
+        return self._spline("area")
 
     @property
     def spline_inflow(self) -> CubicSpline:
         """The cubic spline through the inflow table."""
-        return self._inflow
+        return self._spline("inflow")
 
     def on_grid(self, T) -> InputFunctions:
         """The same functions tabulated on another grid of T (0 to 1)."""

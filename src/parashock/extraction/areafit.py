@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy.interpolate import BSpline
@@ -163,10 +164,15 @@ class AreaFit:
         values = self.spline(self._clamped(T))
         return np.exp(values) if self.scale == "log" else values
 
+    @cached_property
+    def _slope(self):
+        # built once: the velocity integration asks for the slope at every step
+        return self.spline.derivative()
+
     def derivative(self, T):
         """dSp/dT (the left limit at ``break_at``, zero beyond it). [m^2]"""
         t = np.asarray(T, dtype=float)
-        slope = self.spline.derivative()(self._clamped(t))
+        slope = self._slope(self._clamped(t))
         if self.break_at is not None:
             slope = np.where(t > self.break_at, 0.0, slope)
         if self.scale == "log":

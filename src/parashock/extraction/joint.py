@@ -158,11 +158,11 @@ class _Problem:
 
     def residuals(self, h, x):
         """Scaled residuals of the history ``h`` of the parameters ``x``."""
-        t = h["t"].to_numpy()
+        t = np.asarray(h["t"])
         order = np.argsort(t, kind="stable")
         t = t[order]
-        force = h["force"].to_numpy()[order]
-        sp = h["projected_area"].to_numpy()[order]
+        force = np.asarray(h["force"])[order]
+        sp = np.asarray(h["projected_area"])[order]
         r_force = (np.interp(self.t_force, t, force) - self.f_force) * self.force_weight
         r_film = (
             np.log(np.maximum(np.interp(self.t_film, t, sp), 1e-12)) - self.ln_film
@@ -237,7 +237,7 @@ def _solve_all(problems, options):
             if i in batch.failures:
                 rows.setdefault(k, {})[j] = (i, None, None)
                 continue
-            run = (batch.history(i), float(batch.filling_time[i]))
+            run = (batch.history_arrays(i), float(batch.filling_time[i]))
             rows.setdefault(k, {})[j] = (i, run, problems[k].residuals(run[0], x))
         for k in active:
             st, pr = state[k], problems[k]
@@ -422,12 +422,12 @@ def _table(h, functions, paper, c, options, tf):
     from parashock.extraction.pipeline import full_open_ratio
 
     grid = paper.table["T"].to_numpy()
-    T = h["T"].to_numpy()
+    T = np.asarray(h["T"])
     order = np.argsort(T, kind="stable")
     T = T[order]
 
     def at(name):
-        return np.interp(grid, T, h[name].to_numpy()[order])
+        return np.interp(grid, T, np.asarray(h[name])[order])
 
     geometry = CanopyGeometry(
         c.nominal_diameter,

@@ -134,11 +134,15 @@ class BatchResult:
 
     def history(self, i: int) -> pd.DataFrame:
         """The history of case ``i`` as a DataFrame (SI)."""
+        return pd.DataFrame(self.history_arrays(i))
+
+    def history_arrays(self, i: int) -> dict[str, np.ndarray]:
+        """The history of case ``i``, one array per column (SI): no DataFrame built."""
         if self.histories is None:
             raise OptionsError("the batch was solved with histories=False")
-        frame = pd.DataFrame({k: v[i] for k, v in self.histories.items()})
         # rows of NaN times pad cases with fewer nodes
-        return frame[np.isfinite(frame["T"])].reset_index(drop=True)
+        keep = np.isfinite(self.histories["T"][i])
+        return {k: v[i][keep] for k, v in self.histories.items()}
 
     def summary(self) -> pd.DataFrame:
         """One row per case with the summary quantities (SI)."""
