@@ -12,7 +12,7 @@ batch solver. A random sample of them is solved case by case, in the same proces
   right-hand side and Brent's root to the integration's own tolerance, checked at
   rtol 1e-12 to be the same model (F_max and t_f within 1e-8 of the truth); timed at
   rtol 1e-10, the reference solver's default (the tight ratio), and at the loosest
-  rtol of 1e-3 ... 1e-12, with DOP853 or RK45 whichever is faster, whose F_max and
+  rtol of 1e-3 ... 1e-12, with DOP853 or RK45 (to 1e-8) whichever is faster, whose F_max and
   t_f errors are no larger than the batch solver's (the matched-accuracy ratio: a
   loop only as accurate as the batch).
 
@@ -118,7 +118,8 @@ def main(argv=None) -> None:
     matched = None
     for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
         found = []
-        for method in ("RK45", "DOP853"):
+        # RK45 (fifth order) below rtol 1e-8 takes many times DOP853's steps
+        for method in ("RK45", "DOP853") if rtol >= 1e-8 else ("DOP853",):
             seconds, f, tf = _loop(pair, sample_cases, options, rtol, method)
             if error(f, tf) <= batch_error:
                 found.append((args.sample / seconds, method, error(f, tf)))

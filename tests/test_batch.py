@@ -136,3 +136,21 @@ def test_initial_diameter_outside_the_canopy_is_refused(truth_pair, usaf44):
         solve(truth_pair, usaf44, options)
     with pytest.raises(ConditionsError, match=r"case 1: expected 0 < Dp\(0\)"):
         solve_batch(truth_pair, [case(64, 2200, 205), usaf44], options)
+
+
+@pytest.mark.parametrize("mode", ["prescribed_area", "continuity"])
+def test_a_close_filling_time_guess_saves_passes(truth_pair, mode):
+    options = ModelOptions(mode=mode)
+    first = solve_batch(truth_pair, CASES, options, histories=False)
+    # a guess 1e-4 off, as from the last step of a fit; NaN: the default start
+    guess = first.filling_time * (1 + 1e-4)
+    guess[0] = np.nan
+    again = solve_batch(
+        truth_pair, CASES, options, histories=False, filling_time_guess=guess
+    )
+    # the iteration stops on a step below tol = 1e-10: both land within it of the root
+    np.testing.assert_allclose(again.filling_time, first.filling_time, rtol=1e-10)
+    np.testing.assert_allclose(again.max_force, first.max_force, rtol=1e-8)
+    before = first.info["filling_time_evaluations"]
+    after = again.info["filling_time_evaluations"]
+    assert after[0] == before[0] and np.all(after[1:] < before[1:])

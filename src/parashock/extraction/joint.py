@@ -215,14 +215,18 @@ def _solve_all(problems, options):
         active = [k for k, st in enumerate(state) if not st["done"]]
         if not active:
             break
-        functions, conditions, owners = [], [], []
+        functions, conditions, owners, guesses = [], [], [], []
         for k in active:
+            # t_f of the last accepted point starts the filling-time iteration
+            runs = state[k].get("runs")
+            guess = np.nan if not runs or runs[0] is None else runs[0][1]
             for j in range(p + 1):
                 x = candidates[k] if j == 0 else candidates[k] + steps[j - 1]
                 f, c = problems[k].case(x)
                 functions.append(f)
                 conditions.append(c)
                 owners.append((k, j, x))
+                guesses.append(guess)
         batch = solve_batch(
             functions,
             conditions,
@@ -230,6 +234,7 @@ def _solve_all(problems, options):
             errors="report",
             steps_per_interval=2,
             tol=1e-7,
+            filling_time_guess=guesses,
         )
         # per test and case: (batch index, history and t_f, residuals), None if failed
         rows = {}

@@ -509,7 +509,7 @@ class _Chunk:
         integral = np.trapezoid(integrand, nodes, axis=0)
         return self.volume_gain[index] / (cases.snatch_velocity * integral)
 
-    def solve_filling_time(self, tol, max_iterations):
+    def solve_filling_time(self, tol, max_iterations, guess=None):
         """t_f of every case: safeguarded secant iteration on the continuity condition.
 
         The iteration stops when the next secant step is below ``tol`` relative
@@ -519,6 +519,8 @@ class _Chunk:
         n = self.cases.n
         all_idx = np.arange(n)
         x0 = self.first_guess(all_idx)
+        if guess is not None:
+            x0 = np.where(np.isfinite(guess) & (guess > 0), guess, x0)
         r0, hopeless, _ = self.residual(x0, all_idx)
         failures = {
             int(k): "the load stops before the canopy fills"
@@ -663,7 +665,7 @@ class _Chunk:
             hist = self._histories(derived, tf)
         return result, hist, failures
 
-    def solve(self, imposed, histories, tol, max_iterations):
+    def solve(self, imposed, histories, tol, max_iterations, guess=None):
         """Filling times (or the imposed ones), the final pass, failed cases NaN.
 
         A failing case may overflow: floating-point warnings are silenced here, and
@@ -679,7 +681,9 @@ class _Chunk:
         n = self.cases.n
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if imposed is None:
-                tf, failures, evaluations = self.solve_filling_time(tol, max_iterations)
+                tf, failures, evaluations = self.solve_filling_time(
+                    tol, max_iterations, guess
+                )
             else:
                 tf, failures, evaluations = imposed, {}, np.zeros(n, dtype=int)
             ok = np.isfinite(tf)
@@ -804,6 +808,7 @@ def solve_batch(
     tol: float = 1e-10,
     max_iterations: int = 40,
     progress: bool = False,
+    filling_time_guess=None,
 ) -> BatchResult:
     """Force-time histories of many cases at once (batch solver).
 
@@ -841,6 +846,11 @@ def solve_batch(
         Most filling-time iterations.
     progress : bool, optional
         Show a progress bar over the chunks.
+    filling_time_guess : array_like, optional
+        A first guess of t_f per case (NaN: none), for t_f from continuity: from a
+        solve of nearby cases, as in an iterative fit. From a close guess the
+        iteration needs fewer passes; its result agrees with that of the default
+        start to ``tol``, not bit for bit. [s]
 
     Returns
     -------
@@ -862,6 +872,9 @@ def solve_batch(
     function_list, pair_of_case = _as_list(functions, n)
     stack = _Stack(function_list)
     imposed = imposed_filling_times(filling_time, conditions, options)
+    guesses = None
+    if filling_time_guess is not None:
+        guesses = np.broadcast_to(np.asarray(filling_time_guess, dtype=float), (n,))
     summary = {k: np.full(n, np.nan) for k in _SUMMARY_KEYS}
     chunk_histories: list[dict] = []
     failures: dict[int, str] = {}
@@ -876,8 +889,9 @@ def solve_batch(
         cases = Cases.from_conditions(conditions[part], options)
         chunk = _Chunk(stack, pair_of_case[part], cases, steps_per_interval)
         tf = None if imposed is None else imposed[part].copy()
+        guess = None if guesses is None else guesses[part]
         values, hist, chunk_failures, evals = chunk.solve(
-            tf, histories, tol, max_iterations
+            tf, histories, tol, max_iterations, guess
         )
         evaluations[part] = evals
         for key in _SUMMARY_KEYS:
