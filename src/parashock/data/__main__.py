@@ -5,8 +5,8 @@
 Runs ``parashock derive DATASET --method fit --mode MODE --intervals`` for each
 forward mode and writes the tables into DIR (default: this package's data folder).
 The interval data (the pair derived without each of the 30 groups of test
-conditions) take one fit per group, about 15 minutes a mode on one core;
-``--no-intervals`` leaves them out.
+conditions) take one fit per group, about 2 and 6 minutes (prescribed_area, continuity)
+on one core; ``--no-intervals`` leaves them out.
 """
 
 from __future__ import annotations
