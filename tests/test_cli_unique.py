@@ -213,7 +213,9 @@ def test_shipped_tables_regenerate(mode, tmp_path, shipped_extractions):
     for key in ("method", "mode", "tests"):
         assert again.metadata[key] == shipped.metadata[key]
     # the stored fold of the first condition group (3 repeats of a 3 ft test) is the
-    # fit derived without that group
+    # fit derived without that group. A fold (40 tests) is less determined than the
+    # pair: derived on a Dask worker (one BLAS thread, as the shipped folds are) or in
+    # a process with two, it differs by 1.9e-4 (measured), against a band of ~1e-2
     from parashock.averaging import derive
     from parashock.intervals import Calibration
     from parashock.options import ModelOptions
@@ -222,10 +224,10 @@ def test_shipped_tables_regenerate(mode, tmp_path, shipped_extractions):
     others = [e for e, g in zip(shipped_extractions, calibration.fold_of, strict=True) if g]
     fold = derive(others, "fit", mode=mode, options=ModelOptions(mode=mode)).functions
     np.testing.assert_allclose(
-        fold.area_ratio, calibration.folds[0].area_ratio, rtol=1e-5, atol=1e-7
+        fold.area_ratio, calibration.folds[0].area_ratio, rtol=1e-3, atol=1e-7
     )
     np.testing.assert_allclose(
-        fold.inflow_ratio, calibration.folds[0].inflow_ratio, rtol=1e-5, atol=1e-7
+        fold.inflow_ratio, calibration.folds[0].inflow_ratio, rtol=1e-3, atol=1e-7
     )
 
 
