@@ -278,10 +278,14 @@ def mass_terms(cases: Cases, T, area_ratio, area_rate, *, inflating, open_canopy
         cases.options.apparent_mass,
         T,
     )
-    inflating = np.asarray(inflating, dtype=bool)
     zero = np.zeros_like(m_i)
     if not cases.options.included_mass:
         m_i, dm_i = zero, zero
+    if isinstance(inflating, bool | np.bool_):  # one phase for all: no selection
+        if not inflating:
+            return zero, zero, zero
+        return m_i, m_a, zero if open_canopy else dm_i + dm_a
+    inflating = np.asarray(inflating, dtype=bool)
     rate = zero if open_canopy else np.where(inflating, dm_i + dm_a, zero)
     return np.where(inflating, m_i, zero), np.where(inflating, m_a, zero), rate
 
@@ -473,7 +477,7 @@ def continuity_rate(cases: Cases, diameter, inflow_ratio, v, *, hold: bool = Fal
     """
     dp_max = cases.geometry.max_projected_diameter
     dp = np.minimum(diameter, dp_max)
-    _, inlet_area, _, dvolume = cases.geometry.evaluate(dp, check=False)
+    inlet_area, dvolume = cases.geometry.inflow_terms(dp)
     rate = inlet_area * inflow_ratio * v / dvolume
     if not hold:
         rate = np.where(diameter >= dp_max, 0.0, rate)

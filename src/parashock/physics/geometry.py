@@ -345,6 +345,18 @@ class CanopyGeometry:
         tuple of numpy.ndarray
             ``(d [m], S_in [m^2], V [m^3], dV/dDp [m^2])``.
         """
+        return self._terms(projected_diameter, check, with_volume=True)
+
+    def inflow_terms(self, projected_diameter):
+        """Inlet area S_in [m^2] and dV/dDp [m^2], unchecked: what continuity needs.
+
+        The terms of :meth:`evaluate` without the volume, for the solvers' hot path
+        (a state outside the model's domain gives NaN).
+        """
+        _, inlet, _, dvolume = self._terms(projected_diameter, False, with_volume=False)
+        return inlet, dvolume
+
+    def _terms(self, projected_diameter, check, with_volume):
         dp, s, d, h_outer, h_inner = self._shape(projected_diameter, check)
         ls = self.line_length
         k_a = self.cap.arc_coefficient
@@ -359,7 +371,9 @@ class CanopyGeometry:
             dh_outer = np.where(h_outer > 0, dh_outer, -np.inf)
             dh_inner = np.where(h_inner > 0, dh_inner, -np.inf)
         dp2, d2 = dp * dp, d * d
-        volume = np.pi / 12 * (k_v * dp2 * dp + dp2 * h_outer - d2 * h_inner)
+        volume = None
+        if with_volume:
+            volume = np.pi / 12 * (k_v * dp2 * dp + dp2 * h_outer - d2 * h_inner)
         dvolume = (
             np.pi
             / 12
