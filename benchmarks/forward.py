@@ -7,10 +7,12 @@ batch solver. A random sample of them is solved case by case, in the same proces
 - by the package's reference solver (solve_ivp, DOP853) at rtol 1e-12: the truth
   every accuracy below is measured against (at its default rtol of 1e-10 its F_max
   is off by up to 2e-7 in continuity mode, where a peak just before T = 1 is
-  sensitive to t_f; at 1e-12 it agrees with the two methods below to 1e-8);
+  sensitive to t_f; at 1e-12 it agrees with the two methods below to 4e-8);
 - by the fair baseline (``plainfloat.PlainCase``): solve_ivp with a plain-float
   right-hand side and Brent's root to the integration's own tolerance, checked at
-  rtol 1e-12 to be the same model (F_max and t_f within 1e-8 of the truth); timed at
+  rtol 1e-12 to be the same model (F_max and t_f within 1e-7 of the truth: 3e-13
+  in prescribed_area mode, 4e-8 in continuity mode, where a peak at T ~ 0.98 moves
+  by 100 times the error of t_f; another model would differ by 1e-3); timed at
   rtol 1e-10, the reference solver's default (the tight ratio), and at the loosest
   rtol of 1e-3 ... 1e-12, with DOP853 or RK45 (to 1e-8) whichever is faster, whose F_max and
   t_f errors are no larger than the batch solver's (the matched-accuracy ratio: a
@@ -107,7 +109,7 @@ def main(argv=None) -> None:
     batch_error = error(batch.max_force[sample], batch.filling_time[sample])
     _, f_check, tf_check = _loop(pair, sample_cases, options, 1e-12, "DOP853")
     same_model = error(f_check, tf_check)
-    if same_model > 1e-8:
+    if same_model > 1e-7:
         raise SystemExit(
             f"the plain-float baseline disagrees with the reference solver by "
             f"{same_model:.1e} at rtol 1e-12: it is not the same model"
