@@ -28,7 +28,7 @@ A Levenberg-Marquardt iteration solves it with the Jacobian by forward differenc
 many tests are solved in lockstep, every test's candidate step and perturbed cases
 in one call of the batch solver (:func:`joint_extract_many`), each test's
 filling-time iteration started from its last accepted t_f: the 43 records of the
-shipped dataset take 11 s, the 32 realistic ones 9 s, against 2.3 s for one alone
+shipped dataset take 10 s, the 32 realistic ones 9 s, against 2.3 s for one alone
 (``benchmarks/extraction.py``).
 """
 
