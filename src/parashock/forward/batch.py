@@ -136,10 +136,10 @@ def _gravity_shares(cases: Cases):
 
 
 def _stage_times(nodes: np.ndarray) -> np.ndarray:
-    """RK4 stage times of shared nodes: P[2j] = T_j, P[2j+1] = (T_j + T_j+1)/2."""
-    stage_t = np.empty(2 * nodes.size - 1)
-    stage_t[0::2] = nodes
-    stage_t[1::2] = 0.5 * (nodes[:-1] + nodes[1:])
+    """RK4 stage times along the last axis: P[2j] = T_j, P[2j+1] = (T_j + T_j+1)/2."""
+    stage_t = np.empty((*nodes.shape[:-1], 2 * nodes.shape[-1] - 1))
+    stage_t[..., 0::2] = nodes
+    stage_t[..., 1::2] = 0.5 * (nodes[..., :-1] + nodes[..., 1:])
     return stage_t
 
 
@@ -253,7 +253,6 @@ class _Chunk:
 
         ``cases`` are the chunk's cases at ``index`` (``None``: all of them).
         """
-        n = cases.n
         shared = nodes.ndim == 1
         if kind != OPEN and not self.continuity and shared:
             # the stage terms of a shared grid serve every pass: computed once
@@ -263,21 +262,14 @@ class _Chunk:
                 self._terms_cache[key] = self.known_area_terms(kind, values, self.cases)
             terms = self._pass_terms(key, tf, index)
             return self._integrate(nodes, self._known_stages(terms), y0, cases, store)
-        # stage times: nodes and midpoints interleaved, P[2j] = T_j, P[2j+1] = T_j+h/2
-        if shared:
-            stage_t = _stage_times(nodes)
-            values = self.stage_values(kind, stage_t, cases, pair)
-        else:
-            stage_t = np.empty((n, 2 * nodes.shape[-1] - 1))
-            stage_t[:, 0::2] = nodes
-            stage_t[:, 1::2] = 0.5 * (nodes[:, :-1] + nodes[:, 1:])
-            values = self.stage_values(kind, stage_t.T, cases, pair)
+        # stage times (stages,) or (stages, n): nodes and midpoints interleaved
+        times = _stage_times(nodes) if shared else _stage_times(nodes).T
+        values = self.stage_values(kind, times, cases, pair)
         if kind == OPEN or not self.continuity:
             stages = self._known_stages(
                 _scaled(self.known_area_terms(kind, values, cases), tf)
             )
         else:
-            times = stage_t if shared else stage_t.T
             stages = self._continuity_stages(kind, times, values, tf, cases)
         return self._integrate(nodes, stages, y0, cases, store)
 
