@@ -36,8 +36,11 @@ FIXTURES = [
     ("clock.csv", {}),  # 12:46:12.268
     ("datetime.csv", {}),  # 2020-11-11 13:25:02.320
     ("seconds_index.csv", {}),  # whole seconds + sample index in the second
-    ("three_axis.csv", {"acceleration_column": "ax,ay,az"}),  # |a|, a deceleration
-    ("one_axis.csv", {"acceleration_column": "-ax"}),  # one axis, sign flipped
+    ("three_axis.csv", {"acceleration_column": "ax,ay,az"}),  # |f|, specific force
+    ("one_axis.csv", {"acceleration_column": "ax"}),  # one axis along the riser
+    # the same numbers as a measured dv/dt: one axis, sign flipped (on this horizontal
+    # path g cos(theta) = 0, so F = m_l ax either way)
+    ("one_axis.csv", {"acceleration_column": "-ax", "acceleration_kind": "kinematic"}),
 ]
 
 
@@ -58,7 +61,8 @@ def test_fixture_logs_give_the_expected_record(name, options):
     assert result.pre_trigger_rows == 5
     assert record.header["pre_trigger_rows"] == "5"
     if "acceleration_column" in options:
-        assert "acceleration" in record.header["notes"]
+        kinematic = options.get("acceleration_kind") == "kinematic"
+        assert ("dv/dt" if kinematic else "specific force") in record.header["notes"]
 
 
 def test_preamble_lines_are_kept_and_units_read():
@@ -121,7 +125,7 @@ def test_raw_files_round_trip_to_the_record(style, shipped, tmp_path):
         resolution = COUNTS_SCALE * LBF if style == "semicolon" else 0.0
         tolerance = resolution + 1e-9 * np.max(np.abs(f0))
         np.testing.assert_allclose(f1, f0, rtol=0, atol=tolerance + 1e-12)
-        if style != "accel":
+        if not style.startswith("accel"):
             assert result.tare_offset == pytest.approx(
                 raw.offset * (LBF if style == "comma" else 1),
                 rel=1e-8,  # written to 10 digits
@@ -137,7 +141,7 @@ def test_raw_files_round_trip_to_the_record(style, shipped, tmp_path):
         assert "projected_diameter_spread" in record.table
         # every header key of the original, unchanged (an acceleration log adds a note)
         for key, value in original.header.items():
-            if key == "notes" and style == "accel":
+            if key == "notes" and style.startswith("accel"):
                 assert record.header[key].startswith(value)
             else:
                 assert record.header[key] == value, key
@@ -154,14 +158,21 @@ def test_acceleration_log_gives_back_the_force(shipped, tmp_path):
     assert np.max(np.abs(f1 - f0)) <= 1e-8 * np.max(f0)
 
 
-def test_load_drag_is_taken_off_an_acceleration_log(tmp_path):
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"acceleration_column": "ax"},
+        {"acceleration_column": "-ax", "acceleration_kind": "kinematic"},
+    ],
+)
+def test_load_drag_is_taken_off_an_acceleration_log(options):
     # at the snatch the load moves at v_s: F(0) drops by exactly 1/2 rho v_s^2 CDA
-    plain = import_test(RAW / "one_axis.csv", conditions=SHEET, acceleration_column="-ax")
+    plain = import_test(RAW / "one_axis.csv", conditions=SHEET, **options)
     drag = import_test(
         RAW / "one_axis.csv",
         conditions=SHEET,
-        acceleration_column="-ax",
         fields={"load_drag_area": "2 ft^2"},
+        **options,
     )
     c = drag.conditions
     q_s = 0.5 * c.air_density * c.snatch_velocity**2 * c.load_drag_area
@@ -308,7 +319,7 @@ def test_numbers_in_a_sheet_need_their_unit(tmp_path):
 
 
 def test_unit_of_the_acceleration_g_is_gravity_not_gram():
-    record = import_test(RAW / "one_axis.csv", conditions=SHEET, acceleration_column="-ax")
+    record = import_test(RAW / "one_axis.csv", conditions=SHEET, acceleration_column="ax")
     assert record.force_trace()[1].max() == pytest.approx(to_si(20.0, "lbf", "force"))
 
 

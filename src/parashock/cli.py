@@ -259,7 +259,7 @@ def _degree_cap_arg(text: str):
 
 
 def _configure_import(p):
-    from parashock.ingest import TIME_ZEROS
+    from parashock.ingest import ACCELERATION_KINDS, TIME_ZEROS
     from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS
 
     files = p.add_argument_group("files")
@@ -285,7 +285,8 @@ def _configure_import(p):
         "a campaign into --out DIR or FILE.h5",
     )
     files.add_argument(
-        "--out", required=True, help="RECORD.csv (or DIR, FILE.h5 with --manifest)"
+        "--out",
+        help="RECORD.csv (or DIR, FILE.h5 with --manifest; DIR with --event all)",
     )
     log = p.add_argument_group("the log")
     log.add_argument("--force-column", help="force column: name, number or GROUP/CHANNEL")
@@ -304,7 +305,24 @@ def _configure_import(p):
     log.add_argument(
         "--acceleration-unit", help="g, m/s^2 or ft/s^2 when the header gives none"
     )
-    log.add_argument("--time-column", help="the clock's column (default: found by name)")
+    log.add_argument(
+        "--acceleration-kind",
+        choices=ACCELERATION_KINDS,
+        default="specific-force",
+        help="what the acceleration columns hold: what an accelerometer reads (default; "
+        "1 g hanging still, 0 g in free fall: F = m_l |f|), or a measured dv/dt "
+        "(F = m_l (g cos(theta) - a))",
+    )
+    log.add_argument(
+        "--time-column",
+        help="the clock's column (default: found by name; of several, the first "
+        "strictly increasing one)",
+    )
+    log.add_argument(
+        "--counter-column",
+        help="a sample counter within the whole seconds of the time column "
+        "(the rate from its range, or --sample-rate)",
+    )
     log.add_argument(
         "--sample-rate",
         metavar="Q",
@@ -332,7 +350,38 @@ def _configure_import(p):
     log.add_argument(
         "--tare",
         action="store_true",
-        help="remove the mean of the pre-trigger samples (load-cell offset)",
+        help="remove the offset before line stretch: a load cell's mean reading, or "
+        "an accelerometer's zero-g reading (only from a free fall)",
+    )
+    flight = p.add_argument_group("whole-flight logs")
+    flight.add_argument(
+        "--event",
+        metavar="N|all",
+        help="the opening to import, 1-based in log order; 'all': one record each "
+        "into --out DIR (test_id-1, -2, ...)",
+    )
+    flight.add_argument(
+        "--list-events",
+        action="store_true",
+        help="print the openings found in the log and write nothing",
+    )
+    flight.add_argument(
+        "--window",
+        nargs=2,
+        metavar=("START", "END"),
+        help="look for openings only in this part of the log (log-clock seconds "
+        "or the log's clock readings)",
+    )
+    flight.add_argument(
+        "--duration",
+        metavar="Q",
+        help="crop the record this long after the snatch ('4 s'; default: where "
+        "the load has settled)",
+    )
+    flight.add_argument(
+        "--plot",
+        metavar="FIG.png",
+        help="also draw the whole log with each opening, its time zero and its crop",
     )
     film = p.add_argument_group("the film")
     film.add_argument("--frame-rate", metavar="Q", help="frames per second ('64 fps')")
@@ -359,7 +408,11 @@ _IMPORT_OPTIONS = (
     "force_scale",
     "acceleration_column",
     "acceleration_unit",
+    "acceleration_kind",
     "time_column",
+    "counter_column",
+    "window",
+    "duration",
     "sample_rate",
     "log_start",
     "sheet",
@@ -372,16 +425,26 @@ _IMPORT_OPTIONS = (
 
 
 def _run_import(args) -> int:
-    from parashock.ingest import import_campaign, import_test
-    from parashock.io.record_csv import format_record
+    from parashock.ingest import import_campaign
 
     options = {k: getattr(args, k) for k in _IMPORT_OPTIONS}
     fields = {k[4:]: v for k, v in vars(args).items() if k.startswith("key_") and v}
-    out = Path(args.out)
     if args.manifest:
         if args.force or args.film or args.conditions:
             raise UsageError("give --manifest, or --force/--film/--conditions, not both")
-        defaults = {k: v for k, v in options.items() if v not in (None, False)}
+        for flag in ("event", "list_events", "plot", "window"):
+            if getattr(args, flag):
+                raise UsageError(
+                    f"--{flag.replace('_', '-')} goes with --force LOG (a manifest row "
+                    "names its own event)"
+                )
+        out = _required_out(args)
+        defaults = {
+            k: v
+            for k, v in options.items()
+            if v not in (None, False)
+            and not (k == "acceleration_kind" and v == "specific-force")
+        }
         if fields:
             raise UsageError("header keys go in each test's sheet with --manifest")
         manifest = Path(args.manifest)
@@ -395,25 +458,142 @@ def _run_import(args) -> int:
         return 0
     if not args.force:
         raise UsageError("expected --force LOG (or --manifest TESTS.csv)")
-    _check_outputs([out], [p for p in (args.force, args.film, args.conditions) if p])
+    if args.list_events:
+        return _list_events(args, options, fields)
+    out = _required_out(args)
+    inputs = [p for p in (args.force, args.film, args.conditions) if p]
+    outputs = [out] + ([Path(args.plot)] if args.plot else [])
+    _check_outputs(outputs, inputs)
+    if args.plot and Path(args.plot).resolve() == out.resolve():
+        raise UsageError("--plot and --out name the same file")
+    if args.event == "all":
+        return _import_all(args, options, fields, out)
     if out.suffix.lower() != ".csv":
         raise UsageError(f"'{out}': expected a record file RECORD.csv")
-    result = import_test(
-        args.force, args.film, args.conditions, fields=fields, details=True, **options
-    )
+    from parashock.exceptions import EventChoiceError
+    from parashock.ingest.importer import import_test
     from parashock.io.atomic import commit_outputs
+    from parashock.io.record_csv import format_record
 
+    try:
+        result = import_test(
+            args.force, args.film, args.conditions, fields=fields, details=True,
+            event=args.event, **options,
+        )  # fmt: skip
+    except EventChoiceError as exc:
+        print(exc.table, file=sys.stderr)
+        raise
     text = format_record(result.record)
-    commit_outputs({out: lambda tmp: tmp.write_text(text, encoding="utf-8")})
+    writers = {out: lambda tmp: tmp.write_text(text, encoding="utf-8")}
+    if args.plot:
+        writers[Path(args.plot)] = _log_figure(result.log, [result.event])
+    commit_outputs(writers)
     for notice in result.notices:
         print(notice)
     r = result.record
     print(
         f"wrote {out}: {r.test_id}, {_count(len(r.table), 'row')}, t = 0 at "
-        f"{result.time_zero:.6g} s on the log's clock, {result.pre_trigger_rows} "
-        "pre-trigger rows dropped"
-        + (f", tare {result.tare_offset:.4g} {r.units['force']}" if args.tare else "")
+        f"{result.log.reading(result.time_zero)} on the log's clock, "
+        f"{result.pre_trigger_rows} pre-trigger rows dropped"
+        + (
+            f", tare {result.tare_offset:.4g} {r.units['force']}"
+            if result.tare_offset is not None
+            else ""
+        )
+        + (f"; {r.header['tare']}" if "tare" in r.header else "")
     )
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _required_out(args) -> Path:
+    if not args.out:
+        raise UsageError("expected --out (a RECORD.csv, or a DIR)")
+    return Path(args.out)
+
+
+def _log_figure(log, events):
+    """A writer of the whole-log figure, for commit_outputs."""
+
+    def write(tmp: Path) -> None:
+        from parashock.plots._common import plt
+        from parashock.plots.log_plots import plot_log
+
+        fig = plot_log(log, highlight=[e.number for e in events if e is not None])
+        fig.savefig(tmp, format=tmp.suffix.lstrip(".") or "png", dpi=120)
+        plt.close(fig)
+
+    return write
+
+
+def _scan_options(options) -> dict:
+    drop = ("time_zero", "tare", "frame_rate", "frame_zero")
+    return {k: v for k, v in options.items() if k not in drop}
+
+
+def _list_events(args, options, fields) -> int:
+    from parashock.ingest.importer import scan_log
+
+    if args.plot:
+        _check_outputs(
+            [Path(args.plot)], [p for p in (args.force, args.film, args.conditions) if p]
+        )
+    log = scan_log(args.force, args.conditions, fields=fields, **_scan_options(options))
+    if not log.events:
+        from parashock.ingest.importer import _no_opening
+
+        raise _no_opening(log)
+    print(log.table_text())
+    print(
+        f"{_count(len(log.events), 'opening')} in {args.force} (clock {log.clock.name}); "
+        "nothing written" + (f" but {args.plot}" if args.plot else "")
+    )
+    if args.plot:
+        from parashock.io.atomic import commit_outputs
+
+        commit_outputs({Path(args.plot): _log_figure(log, [])})
+    return 0
+
+
+def _import_all(args, options, fields, out: Path) -> int:
+    from parashock.ingest.importer import import_events
+    from parashock.io.atomic import commit_outputs
+    from parashock.io.csvtext import safe_name
+
+    if args.film:
+        raise UsageError("a film table belongs to one event: give --event N with --film")
+    if out.suffix.lower() in (".csv", ".h5", ".hdf5") or (
+        out.exists() and not out.is_dir()
+    ):
+        raise UsageError(f"'{out}': expected an output folder with --event all")
+    settings = {k: v for k, v in options.items() if k not in ("frame_rate", "frame_zero")}
+    results = import_events(args.force, args.conditions, fields=fields, **settings)
+    records = [r.record for r in results]
+    _check_record_folder(records, out)
+    from parashock.io.atomic import check_not_input
+    from parashock.io.record_csv import format_record
+
+    inputs = [Path(p) for p in (args.force, args.conditions) if p]
+    names = {f"{safe_name(r.test_id)}.csv": r for r in records}
+    check_not_input([out, *(out / n for n in names)], inputs)
+    files = {}
+    if args.plot:
+        files[Path(args.plot)] = _log_figure(results[0].log, [r.event for r in results])
+    texts = {name: format_record(r) for name, r in names.items()}
+    folder = {
+        name: (lambda path, text=text: path.write_text(text, encoding="utf-8"))
+        for name, text in texts.items()
+    }
+    commit_outputs(files, {out: folder})  # the records and the figure, whole or none
+    for result in results:
+        for notice in result.notices:
+            print(notice)
+        print(
+            f"{result.record.test_id}: t = 0 at {result.log.reading(result.time_zero)}, "
+            f"{_count(len(result.record.table), 'row')}"
+        )
+    print(f"wrote {_count(len(records), 'record')} to {out}")
     return 0
 
 
@@ -431,23 +611,29 @@ def _manifest_inputs(manifest: Path) -> list[Path]:
 def _write_campaign(records, out: Path, inputs) -> None:
     """A campaign's records as a dataset (folder or FILE.h5), never over a record."""
     from parashock.io import Dataset, write_dataset
-    from parashock.io.csvtext import safe_name
 
     if out.suffix.lower() not in (".h5", ".hdf5"):
         if out.exists() and not out.is_dir():
             raise UsageError(f"'{out}': expected an output folder or FILE.h5, found a file")
-        existing = [
-            n for r in records if (n := out / f"{safe_name(r.test_id)}.csv").exists()
-        ]
-        if existing:
-            raise UsageError(
-                f"'{existing[0]}': a record of that name is there already "
-                "(nothing is written over)"
-            )
+        _check_record_folder(records, out)
+    else:
+        _check_record_folder([], out)
+    write_dataset(Dataset(records=list(records)), out, inputs=inputs)
+
+
+def _check_record_folder(records, out: Path) -> None:
+    """No record file of ``out`` is there already, and ``out``'s parent exists."""
+    from parashock.io.csvtext import safe_name
+
+    existing = [n for r in records if (n := out / f"{safe_name(r.test_id)}.csv").exists()]
+    if existing:
+        raise UsageError(
+            f"'{existing[0]}': a record of that name is there already "
+            "(nothing is written over)"
+        )
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"'{out}': expected an existing folder '{parent}' for it")
-    write_dataset(Dataset(records=list(records)), out, inputs=inputs)
 
 
 register(

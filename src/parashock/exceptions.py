@@ -137,6 +137,14 @@ class ExtractionError(InputError):
     """A record lacks what an extraction step needs (area samples, filling time...)."""
 
 
+class EventChoiceError(InputError):
+    """A log holds several openings and none was chosen; ``table`` lists them."""
+
+    def __init__(self, message: str, table: str, **where):
+        self.table = table
+        super().__init__(message, **where)
+
+
 class FitError(ParashockError):
     """A least-squares fit failed; the message carries the optimiser's."""
 

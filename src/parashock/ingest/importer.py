@@ -21,6 +21,7 @@ import numpy as np
 
 from parashock.exceptions import (
     DataWarning,
+    EventChoiceError,
     FileFormatError,
     InputError,
     MissingFieldError,
@@ -28,21 +29,35 @@ from parashock.exceptions import (
     TableError,
     UnitError,
 )
+from parashock.ingest.events import (
+    FREE_FALL_LEVEL,
+    MAX_FILLING_TIMES,
+    SETTLE_TOLERANCE,
+    Event,
+    find_events,
+    format_events,
+    log_floor,
+)
 from parashock.ingest.film import Film, film_filling_time, read_film
 from parashock.ingest.logs import RawTable, read_log
-from parashock.ingest.timebase import (
-    LINE_STRETCH_LEVEL,
-    find_line_stretch,
-    find_snatch,
-    log_time,
-    pre_trigger_level,
-)
+from parashock.ingest.timebase import LINE_STRETCH_LEVEL, Clock, read_clock
 from parashock.io.fields import QUANTITY_FIELDS, conditions_from_fields
 from parashock.io.record_csv import TestRecord, make_record
-from parashock.units import STANDARD_GRAVITY, from_si, parse_number_and_unit, parse_unit
+from parashock.units import (
+    STANDARD_GRAVITY,
+    from_si,
+    parse_number_and_unit,
+    parse_unit,
+    to_si,
+)
 
 __all__ = [
     "TIME_ZEROS",
+    "ACCELERATION_KINDS",
+    "EventChoiceError",
+    "FlightLog",
+    "scan_log",
+    "import_events",
     "read_test_sheet",
     "import_test",
     "import_campaign",
@@ -53,6 +68,17 @@ __all__ = [
 ]
 
 TIME_ZEROS = ("snatch", "line-stretch", "keep")
+
+ACCELERATION_KINDS = ("specific-force", "kinematic")
+"""What an acceleration log holds: what an accelerometer reads (1 g hanging still,
+about 0 g in free fall), or a measured dv/dt along the flight path."""
+
+TARE_FREE_FALL = 0.2
+"""An accelerometer's zero-g offset comes from a free fall: the samples before line
+stretch read below this (median)... [g]"""
+
+TARE_MIN_FALL = 0.1
+"""...for at least this long. [s]"""
 
 #: Units of acceleration a log may give, to m/s^2 (``g`` is standard gravity here,
 #: never the gram).
@@ -70,6 +96,7 @@ ACCELERATION_UNITS = {
 }
 
 _FORCE_NAMES = ("force", "riserforce", "load", "loadcell", "tension", "f")
+_FORCE_WORDS = ("force", "load", "tension", "riser", "kraft", "zug")
 _COUNT_UNITS = {"counts", "count", "cnt", "adc", "raw", "v", "mv"}
 
 
@@ -154,11 +181,23 @@ def _force_column(table: RawTable, name: str | None):
     from parashock.ingest.logs import _fold
 
     found = [c for n, c in table.columns.items() if _fold(n.split("/")[-1]) in _FORCE_NAMES]
+    if not found:  # a force word inside a longer name: 'Riser load', 'Zugkraft'
+        found = [
+            c
+            for n, c in table.columns.items()
+            if any(w in _fold(n.split("/")[-1]) for w in _FORCE_WORDS)
+        ]
     if len(found) != 1:
+        which = (
+            "found " + ", ".join(f"'{c.name}'" for c in found) + ": take one with "
+            "--force-column"
+            if found
+            else f"found none among {table.names()}: give --force-column or "
+            "--acceleration-column (for an accelerometer's ax, ay, az)"
+        )
         raise InputError(
-            f"expected one force column (named force, load, riser force...), found "
-            f"{len(found) or 'none'} among {table.names()}: give --force-column or "
-            "--acceleration-column",
+            f"expected one force column (a name holding force, load, riser, tension "
+            f"or Kraft), {which}",
             source=table.source,
             field="force",
         )
@@ -199,19 +238,20 @@ def _measured_force(table, column, force_unit, force_scale) -> tuple[np.ndarray,
     return values, unit
 
 
-def _acceleration(table: RawTable, spec: str, unit_option) -> tuple[np.ndarray, str]:
-    """The load's acceleration along its flight path (dv/dt). [m/s^2]
+def _axes(table: RawTable, spec: str, unit_option) -> tuple[list[np.ndarray], list, float]:
+    """The acceleration column(s) named by ``spec``, each in m/s^2.
 
     ``spec``: one column (``ax``), one with its sign flipped (``-ax``), or several
-    (``ax,ay,az``): their magnitude, taken as a deceleration (the load slows down
-    while the canopy opens).
+    (``ax,ay,az``). Returns ``(axes, columns, sign)``.
     """
-    names = [n.strip() for n in spec.split(",") if n.strip()]
+    names = [n.strip() for n in str(spec).split(",") if n.strip()]
+    if not names:
+        raise OptionsError(f"--acceleration-column: expected a column name, found '{spec}'")
     sign = 1.0
     if len(names) == 1 and names[0].startswith("-"):
         sign, names = -1.0, [names[0][1:]]
     columns = [table.column(n, "--acceleration-column") for n in names]
-    parts = []
+    axes = []
     for column in columns:
         unit = column.unit or unit_option
         if unit is None:
@@ -224,29 +264,53 @@ def _acceleration(table: RawTable, spec: str, unit_option) -> tuple[np.ndarray, 
         key = unit.strip().replace(" ", "")
         if key not in ACCELERATION_UNITS:
             raise UnitError(
-                f"expected an acceleration unit (g, m/s^2, ft/s^2), found '{unit}'",
+                f"expected an acceleration unit (g, m/s^2, ft/s^2), found '{unit}' "
+                f"(from the {column.unit_source})",
                 source=table.source,
                 field=column.name,
             )
-        parts.append(table.numbers(column) * ACCELERATION_UNITS[key])
-    if len(parts) == 1:
-        how = f"'{names[0]}'" if sign > 0 else f"minus '{names[0]}'"
-        return sign * parts[0], how
-    magnitude = np.sqrt(np.sum(np.square(parts), axis=0))
-    return -magnitude, "the magnitude of " + ", ".join(f"'{n}'" for n in names)
+        axes.append(table.numbers(column) * ACCELERATION_UNITS[key])
+    return axes, columns, sign
 
 
-def _riser_force(acceleration, time, conditions, zero: int | None = None) -> np.ndarray:
-    """F = m_l (g cos(theta) - a) - q S_load along the flight path. [N]
+def _combined(axes, sign, kind: str = "specific-force") -> np.ndarray:
+    """One signed axis, or the magnitude of several. [m/s^2]
 
-    The load's own drag needs its speed: v_s at the snatch (row ``zero``) plus the
-    integral of the acceleration from there (trapezoids). Without ``zero`` (time
-    zero not found yet) or a ``load_drag_area``, the drag is left out.
+    For a ``kinematic`` log the magnitude of several axes is a deceleration (the
+    load slows down while the canopy opens): it comes back negative.
+    """
+    if len(axes) == 1:
+        return sign * axes[0]
+    magnitude = np.sqrt(np.sum(np.square(axes), axis=0))
+    return -magnitude if kind == "kinematic" else magnitude
+
+
+def _riser_force(reading, kind, conditions, time=None, zero=None) -> np.ndarray:
+    """The riser force from an acceleration log, along the flight path. [N]
+
+    - ``specific-force`` (what an accelerometer reads): ``F = m_l |f| - q S_load``;
+      the riser force and the load's drag are what the sensor feels, gravity is not
+      (1 g hanging still, about 0 g in free fall), so the force does not depend on
+      the trajectory angle.
+    - ``kinematic`` (a measured dv/dt, from tracking or differentiation):
+      ``F = m_l (g cos(theta) - a) - q S_load`` (Eq. 2 solved for the force).
+
+    ``reading`` is the combined acceleration (:func:`_combined`): for ``kinematic``
+    the magnitude of several axes is taken as a deceleration. The load's drag needs
+    its speed: v_s at the snatch (row ``zero``) plus the integral of dv/dt from there
+    (trapezoids; dv/dt = g cos(theta) - |f| for a specific force); without ``zero``
+    or a ``load_drag_area`` it is left out.
     """
     m = conditions.suspended_mass
-    force = m * (STANDARD_GRAVITY * math.cos(conditions.trajectory_angle) - acceleration)
+    g_cos = STANDARD_GRAVITY * math.cos(conditions.trajectory_angle)
+    if kind == "specific-force":
+        force = m * reading
+        slowing = g_cos - reading
+    else:
+        force = m * (g_cos - reading)
+        slowing = reading
     if conditions.load_drag_area and zero is not None:
-        steps = np.diff(time) * 0.5 * (acceleration[1:] + acceleration[:-1])
+        steps = np.diff(time) * 0.5 * (slowing[1:] + slowing[:-1])
         v = np.r_[0.0, np.cumsum(steps)]
         v = conditions.snatch_velocity + v - v[zero]
         force = force - 0.5 * conditions.air_density * v * v * conditions.load_drag_area
@@ -266,12 +330,18 @@ class ImportResult:
     time_zero : float
         The log-clock time that became t = 0. [s]
     pre_trigger_rows : int
+        Rows of the event's crop before t = 0, dropped.
     tare_offset : float or None
-        Removed load-cell offset, in the record's force unit.
+        Removed load-cell offset, in the record's force unit (for a specific-force
+        log: the zero-g offset, in g, of each axis in ``notices``).
     filling_time_source : str
         ``"sheet"``, ``"option"``, ``"film"`` or ``"none"``.
     notices : list of str
-        What the user should know (a force-only record, say).
+        What the user should know (a force-only record, the clock taken, say).
+    event : Event or None
+        The opening the record holds.
+    log : FlightLog or None
+        The whole log as scanned (for :func:`~parashock.plots.log_plots.plot_log`).
     """
 
     record: TestRecord
@@ -280,31 +350,248 @@ class ImportResult:
     tare_offset: float | None
     filling_time_source: str
     notices: list[str] = field(default_factory=list)
+    event: Event | None = None
+    log: FlightLog | None = None
 
 
-def _time_zero(kind, time, force, level, source) -> tuple[int, int | None]:
-    """(index of the row at t = 0, index of line stretch or None)."""
-    if kind not in TIME_ZEROS:
-        raise OptionsError(
-            f"--time-zero: expected one of {', '.join(TIME_ZEROS)}, found '{kind}'"
+@dataclass
+class FlightLog:
+    """A log read whole: its clock, the riser force it gives and the openings in it.
+
+    Attributes
+    ----------
+    table : RawTable
+    clock : Clock
+    time : numpy.ndarray
+        Log-clock time of each row (inside ``--window``). [s]
+    force : numpy.ndarray
+        The riser force without the load's drag. [N]
+    kind : str
+        ``"force"`` (a load cell), ``"specific-force"`` or ``"kinematic"``.
+    weight : float
+        The suspended weight. [N]
+    events : list of Event
+    rows : slice
+        The rows of the table inside the window.
+    how : str or None
+        Which acceleration columns, for the record's notes.
+    notices : list of str
+    """
+
+    table: RawTable
+    clock: Clock
+    time: np.ndarray
+    force: np.ndarray
+    kind: str
+    weight: float
+    events: list[Event]
+    rows: slice
+    how: str | None = None
+    notices: list[str] = field(default_factory=list)
+    axes: list[np.ndarray] | None = None
+    sign: float = 1.0
+    unit: str = "N"
+    values: np.ndarray | None = None  # a load cell's force in its own unit
+    duration: float | None = None  # the crop's length when given [s]
+
+    def table_text(self) -> str:
+        """The events as a table (``--list-events``)."""
+        return format_events(
+            self.events,
+            clock=self.clock.reading if self.clock.reading(0.0) is not None else None,
+            factor_unit="g" if self.kind != "force" else "W",
         )
-    pre = pre_trigger_level(force)  # once: a percentile of the whole log
-    if kind == "keep":
-        try:
-            peak = find_snatch(force, pre_trigger=pre)
-            stretch = find_line_stretch(force, peak, level, pre_trigger=pre)
-        except TableError:
-            stretch = None
-        return int(np.searchsorted(time, 0.0)), stretch
-    peak = find_snatch(force, source=source, pre_trigger=pre)
-    stretch = find_line_stretch(force, peak, level, pre_trigger=pre)
-    return (peak if kind == "snatch" else stretch), stretch
+
+    def reading(self, t: float) -> str:
+        """``"63.412 s"``, with the log's own clock reading when it has one."""
+        text = self.clock.reading(t)
+        return f"{t:.3f} s" + (f" ({text})" if text else "")
 
 
 def _resolution(t: np.ndarray) -> int:
     """Decimals that keep a millionth of the smallest sample interval."""
     step = float(np.min(np.diff(t))) if t.size > 1 else 1.0
     return max(0, int(math.ceil(-math.log10(step))) + 6)
+
+
+def scan_log(
+    force,
+    conditions=None,
+    *,
+    force_column: str | None = None,
+    acceleration_column: str | None = None,
+    acceleration_unit: str | None = None,
+    acceleration_kind: str = "specific-force",
+    force_unit: str | None = None,
+    force_scale: str | None = None,
+    time_column: str | None = None,
+    counter_column: str | None = None,
+    sample_rate=None,
+    log_start: str | None = None,
+    sheet: str | None = None,
+    window=None,
+    duration=None,
+    line_stretch_level: float = LINE_STRETCH_LEVEL,
+    fields: dict[str, str] | None = None,
+) -> FlightLog:
+    """Read a whole log and find the openings in it (:func:`find_events`).
+
+    Parameters are those of :func:`import_test`; ``conditions`` (or ``fields``)
+    must give the suspended weight, which the detection's levels are relative to.
+
+    Returns
+    -------
+    FlightLog
+    """
+    _, conditions_obj = _header_and_conditions(conditions, fields, need_id=False)
+    return _scan(
+        force, conditions_obj, force_column, acceleration_column, acceleration_unit,
+        acceleration_kind, force_unit, force_scale, time_column, counter_column,
+        sample_rate, log_start, sheet, window, duration, line_stretch_level,
+    )  # fmt: skip
+
+
+def _scan(
+    path, conditions, force_column, acceleration_column, acceleration_unit,
+    acceleration_kind, force_unit, force_scale, time_column, counter_column,
+    sample_rate, log_start, sheet, window, duration, line_stretch_level,
+) -> FlightLog:  # fmt: skip
+    if acceleration_kind not in ACCELERATION_KINDS:
+        raise OptionsError(
+            f"--acceleration-kind: expected one of {', '.join(ACCELERATION_KINDS)}, "
+            f"found '{acceleration_kind}'"
+        )
+    table = read_log(path, sheet=sheet)
+    clock = read_clock(
+        table,
+        time_column=time_column,
+        sample_rate=sample_rate,
+        start=log_start,
+        counter_column=counter_column,
+    )
+    time = clock.time
+    notices = list(clock.notes)
+    axes, sign, how, values, unit = None, 1.0, None, None, "N"
+    if acceleration_column:
+        axes, columns, sign = _axes(table, acceleration_column, acceleration_unit)
+        kind = acceleration_kind
+        reading = _combined(axes, sign, kind)
+        if kind == "specific-force" and len(axes) == 1 and np.percentile(reading, 99) <= 0:
+            raise OptionsError(
+                f"--acceleration-column {acceleration_column}: expected the axis along "
+                "the riser, positive when it pulls (a specific force), found it "
+                f"negative in 99 % of {table.source}: flip its sign"
+            )
+        newton = _riser_force(reading, kind, conditions)
+        names = ", ".join(f"'{c.name}'" for c in columns)
+        how = (
+            (f"'{columns[0].name}'" if sign > 0 else f"minus '{columns[0].name}'")
+            if len(columns) == 1
+            else f"the magnitude of {names}"
+        )
+        used = {c.name for c in columns}
+    else:
+        kind = "force"
+        column = _force_column(table, force_column)
+        values, unit = _measured_force(table, column, force_unit, force_scale)
+        newton = to_si(values, unit, "force")
+        used = {column.name}
+    _warn_unknown_units(table, used | _clock_columns(clock, table))
+    finite = np.isfinite(newton)
+    if not finite.all():
+        k = int(np.argmax(~finite))
+        raise TableError(
+            "expected a force in every row, found an empty cell",
+            source=table.source,
+            line=int(table.lines[k]),
+        )
+    rows = slice(0, time.size)
+    if window is not None:
+        rows = _window_rows(window, clock, table)
+    t = time[rows]
+    weight = conditions.suspended_mass * STANDARD_GRAVITY
+    duration_s = None
+    if duration is not None:
+        number, text = parse_number_and_unit(str(duration), "time", field="--duration")
+        duration_s = float(to_si(number, text, "time"))
+        if not duration_s > 0:
+            raise OptionsError(f"--duration: expected a positive time, found '{duration}'")
+    events = find_events(
+        t,
+        newton[rows],
+        weight,
+        filling_time=conditions.filling_time,
+        duration=duration_s,
+        line_stretch_level=line_stretch_level,
+        source=table.source,
+    )
+    return FlightLog(
+        table, clock, t, newton[rows], kind, weight, events, rows, how, notices,
+        None if axes is None else [a[rows] for a in axes], sign, unit,
+        None if values is None else values[rows], duration_s,
+    )  # fmt: skip
+
+
+def _clock_columns(clock: Clock, table: RawTable) -> set[str]:
+    return {n for n in table.columns if f"'{n}'" in clock.name}
+
+
+def _warn_unknown_units(table: RawTable, used: set[str]) -> None:
+    """A unit pint does not know, in a column the import does not use: a warning."""
+    from parashock.ingest.logs import _is_unit
+
+    odd = [
+        c
+        for n, c in table.columns.items()
+        if n not in used and c.unit is not None and not _is_unit(c.unit)
+    ]
+    if odd:
+        warnings.warn(
+            f"{table.source}: units no unit library knows, in columns the import does "
+            "not use (left as they are): "
+            + ", ".join(f"'{c.name}' [{c.unit}] ({c.unit_source})" for c in odd),
+            DataWarning,
+            stacklevel=4,
+        )
+
+
+def _window_rows(window, clock: Clock, table: RawTable) -> slice:
+    try:
+        start, end = window
+    except (TypeError, ValueError):
+        raise OptionsError(
+            f"--window: expected two times START END, found {window!r}"
+        ) from None
+    a = clock.seconds(start, "--window")
+    b = clock.seconds(end, "--window")
+    if not b > a:
+        raise OptionsError(f"--window: expected START before END, found {start} {end}")
+    i, j = np.searchsorted(clock.time, [a, b], side="left")
+    j = int(np.searchsorted(clock.time, b, side="right"))
+    if j - i < 2:
+        raise OptionsError(
+            f"--window {start} {end}: expected rows of the log inside it, found "
+            f"{j - i} (the log runs from {clock.time[0]:.3f} s to {clock.time[-1]:.3f} s "
+            "on its clock)"
+        )
+    return slice(int(i), j)
+
+
+def _no_opening(log: FlightLog) -> InputError:
+    s = log.force / log.weight
+    floor = log_floor(log.time, s)
+    low = float(np.mean(s < floor + FREE_FALL_LEVEL))
+    what = "|f|" if log.kind != "force" else "F / W"
+    return TableError(
+        f"expected an opening (a low stretch, free fall or a slack riser, then a load "
+        f"the canopy carries), found none in {log.time[-1] - log.time[0]:.3f} s of log: "
+        f"{what} runs from {np.min(s):.3g} to {np.max(s):.3g} "
+        f"{'g' if log.kind != 'force' else 'W'} (largest at "
+        f"{log.reading(float(log.time[np.argmax(s)]))}), {low:.0%} of the samples low "
+        f"(below {floor + FREE_FALL_LEVEL:.3g}); with --window, is the opening inside it?",
+        source=log.table.source,
+        field="force",
+    )
 
 
 def import_test(
@@ -315,9 +602,11 @@ def import_test(
     force_column: str | None = None,
     acceleration_column: str | None = None,
     acceleration_unit: str | None = None,
+    acceleration_kind: str = "specific-force",
     force_unit: str | None = None,
     force_scale: str | None = None,
     time_column: str | None = None,
+    counter_column: str | None = None,
     sample_rate=None,
     log_start: str | None = None,
     sheet: str | None = None,
@@ -326,10 +615,17 @@ def import_test(
     time_zero: str = "snatch",
     line_stretch_level: float = LINE_STRETCH_LEVEL,
     tare: bool = False,
+    event: int | None = None,
+    window=None,
+    duration=None,
     fields: dict[str, str] | None = None,
     details: bool = False,
 ):
     """Import one test's raw files as a record v1.
+
+    The log may hold a whole flight: the openings in it are found
+    (:func:`~parashock.ingest.events.find_events`), and the record holds one, from
+    its own snatch to where the load has settled.
 
     Parameters
     ----------
@@ -340,27 +636,46 @@ def import_test(
     conditions : str, pathlib.Path or dict, optional
         The TOML test sheet, or its keys as a dict of header text.
     force_column, acceleration_column : str, optional
-        The force column (found by name when not given), or the acceleration
-        column(s) to compute it from: ``ax``, ``-ax`` or ``ax,ay,az``.
+        The force column (found by name when not given: a name holding force,
+        load, riser, tension or Kraft), or the acceleration column(s) to compute it
+        from: ``ax``, ``-ax`` or ``ax,ay,az``.
     acceleration_unit, force_unit : str, optional
         Units when the log's header gives none.
+    acceleration_kind : {"specific-force", "kinematic"}, optional
+        What the acceleration columns are: what an accelerometer reads (default:
+        1 g hanging still, about 0 g in free fall; ``F = m_l |f| - q S_load``, one
+        axis with its sign, positive when the riser pulls, or the magnitude of
+        several), or a measured dv/dt along the path (``F = m_l (g cos(theta) - a)
+        - q S_load``; the magnitude of several axes a deceleration).
     force_scale : str, optional
         Force per reading of a column in counts or volts (``"0.0125 lbf"``).
-    time_column, sample_rate, log_start :
-        The log's clock (see :func:`~parashock.ingest.timebase.log_time`).
+    time_column, counter_column, sample_rate, log_start :
+        The log's clock (see :func:`~parashock.ingest.timebase.read_clock`).
     sheet : str, optional
         Worksheet of an ``.xlsx`` log.
     frame_rate, frame_zero :
         The film's frame rate and the frame at the log's clock zero.
     time_zero : {"snatch", "line-stretch", "keep"}, optional
-        What becomes t = 0: the snatch-force peak (default, the format's T = 0),
-        line stretch (the first sample of the rise at ``line_stretch_level`` of the
-        snatch peak), or the log's own zero.
+        What becomes t = 0: the event's snatch-force peak (default, the format's
+        T = 0), its line stretch (the first sample of the rise at
+        ``line_stretch_level`` of the snatch peak), or the log's own zero (the
+        first sample, for a clock of Unix time).
     line_stretch_level : float, optional
         Fraction of the snatch peak's rise that marks line stretch.
     tare : bool, optional
-        Remove the mean of the pre-trigger samples (before line stretch) from the
-        force: the load cell's zero offset.
+        Remove the offset measured before line stretch: a load cell's zero offset
+        (the mean force there), or an accelerometer's zero-g offset on each axis,
+        which only a free fall before line stretch gives (refused otherwise: hanging
+        still, an accelerometer reads 1 g, which is no offset).
+    event : int, optional
+        The opening to import, 1-based in log order (needed when the log holds
+        several).
+    window : tuple, optional
+        ``(start, end)``: look for openings only between these log-clock times
+        (seconds, or the log's own clock text).
+    duration : str, optional
+        Crop the record this long after the snatch (``"3 s"``) instead of where the
+        load settles.
     fields : dict, optional
         Header keys given as options; a key also in the sheet must agree with it.
     details : bool, optional
@@ -371,66 +686,206 @@ def import_test(
     TestRecord or ImportResult
     """
     header, conditions_obj = _header_and_conditions(conditions, fields)
-    table = read_log(force, sheet=sheet)
-    time = log_time(
-        table, time_column=time_column, sample_rate=sample_rate, start=log_start
-    )
-    if acceleration_column:
-        acceleration, how = _acceleration(table, acceleration_column, acceleration_unit)
-        values = _riser_force(acceleration, time, conditions_obj)  # drag: below
-        unit = _record_force_unit(header)
-        values = from_si(values, unit, "force")
-    else:
-        how = None
-        values, unit = _measured_force(
-            table, _force_column(table, force_column), force_unit, force_scale
+    log = _scan(
+        force, conditions_obj, force_column, acceleration_column, acceleration_unit,
+        acceleration_kind, force_unit, force_scale, time_column, counter_column,
+        sample_rate, log_start, sheet, window, duration, line_stretch_level,
+    )  # fmt: skip
+    chosen = _choose(log, event)
+    result = _event_record(
+        log, chosen, header, conditions_obj, film, frame_rate, frame_zero, time_zero,
+        tare, str(force), suffix=None,
+    )  # fmt: skip
+    if not details:
+        for notice in result.notices:
+            warnings.warn(notice, DataWarning, stacklevel=2)
+        return result.record
+    return result
+
+
+def import_events(force, conditions=None, *, fields=None, **options) -> list[ImportResult]:
+    """Every opening of a whole-flight log, one record each.
+
+    Each record's ``test_id`` is the sheet's with ``-1``, ``-2``, ... in log order.
+    Options are those of :func:`import_test` (no film: a film table belongs to one
+    event).
+
+    Returns
+    -------
+    list of ImportResult
+    """
+    scan_keys = (
+        "force_column", "acceleration_column", "acceleration_unit", "acceleration_kind",
+        "force_unit", "force_scale", "time_column", "counter_column", "sample_rate",
+        "log_start", "sheet", "window", "duration", "line_stretch_level",
+    )  # fmt: skip
+    unknown = set(options) - set(scan_keys) - {"time_zero", "tare"}
+    if unknown:
+        raise OptionsError(
+            "import_events: unexpected options "
+            + ", ".join(sorted(unknown))
+            + " (a film table belongs to one event: import it with event=N)"
         )
-    finite = np.isfinite(values)
-    if not finite.all():
-        k = int(np.argmax(~finite))
-        raise TableError(
-            "expected a force in every row, found an empty cell",
-            source=table.source,
-            line=int(table.lines[k]),
+    header, conditions_obj = _header_and_conditions(conditions, fields)
+    settings = {k: options.get(k) for k in scan_keys}
+    settings["acceleration_kind"] = options.get("acceleration_kind") or "specific-force"
+    settings["line_stretch_level"] = options.get("line_stretch_level") or LINE_STRETCH_LEVEL
+    log = _scan(force, conditions_obj, *settings.values())
+    if not log.events:
+        raise _no_opening(log)
+    return [
+        _event_record(
+            log,
+            e,
+            header,
+            conditions_obj,
+            None,
+            None,
+            0.0,
+            options.get("time_zero") or "snatch",
+            bool(options.get("tare")),
+            str(force),
+            suffix=f"-{e.number}",
+        )  # fmt: skip
+        for e in log.events
+    ]
+
+
+def _choose(log: FlightLog, event) -> Event:
+    if not log.events:
+        raise _no_opening(log)
+    if event is None:
+        if len(log.events) == 1:
+            return log.events[0]
+        when = ", ".join(f"{e.time_zero:.3f} s" for e in log.events)
+        raise EventChoiceError(
+            f"expected one opening, found {len(log.events)} (snatch at {when} on the "
+            "log's clock): choose one with --event N, or --event all --out DIR",
+            log.table_text(),
+            source=log.table.source,
+            field="--event",
         )
-    zero, stretch = _time_zero(time_zero, time, values, line_stretch_level, table.source)
-    if acceleration_column and conditions_obj.load_drag_area:
-        values = from_si(
-            _riser_force(acceleration, time, conditions_obj, zero), unit, "force"
+    try:
+        number = int(event)
+    except (TypeError, ValueError):
+        raise OptionsError(
+            f"--event: expected a number or 'all', found '{event}'"
+        ) from None
+    if not 1 <= number <= len(log.events):
+        raise OptionsError(
+            f"--event: expected 1 to {len(log.events)} (the openings in "
+            f"{log.table.source}), found {event}"
         )
-    offset = None
+    return log.events[number - 1]
+
+
+def _event_record(
+    log: FlightLog, e: Event, header, conditions, film, frame_rate, frame_zero,
+    time_zero, tare, source, suffix,
+) -> ImportResult:  # fmt: skip
+    if time_zero not in TIME_ZEROS:
+        raise OptionsError(
+            f"--time-zero: expected one of {', '.join(TIME_ZEROS)}, found '{time_zero}'"
+        )
+    time = log.time
+    notices = list(log.notices)
+    offset, tare_note = None, None
+    newton = log.force
     if tare:
-        quiet = values[:stretch] if stretch is not None else values[time < 0]
-        if quiet.size == 0:
-            raise TableError(
-                "--tare needs pre-trigger samples (before line stretch), found none",
-                source=table.source,
-                field="force",
-            )
-        offset = float(np.mean(quiet))
-        values = values - offset
-    t0 = float(time[zero]) if time_zero != "keep" else 0.0
-    t_record = time[zero:] - t0
-    f_record = values[zero:]
+        newton, offset, tare_note = _tared(log, e)
+    if log.kind != "force" and conditions.load_drag_area:
+        reading = newton / conditions.suspended_mass
+        if log.kind == "kinematic":
+            reading = STANDARD_GRAVITY * math.cos(conditions.trajectory_angle) - reading
+        newton = _riser_force(reading, log.kind, conditions, time, e.snatch)
+    unit = log.unit if log.kind == "force" else _record_force_unit(header)
+    if log.kind == "force" and log.values is not None:
+        values = log.values - (offset if offset is not None else 0.0)
+    else:
+        values = from_si(newton, unit, "force")
+        if offset is not None and log.kind == "kinematic":
+            offset = float(from_si(offset, unit, "force"))
+    if time_zero == "keep":
+        zero = max(e.start, int(np.searchsorted(time, 0.0)))
+        t0 = 0.0
+    else:
+        zero = e.snatch if time_zero == "snatch" else e.stretch
+        t0 = float(time[zero])
+    t_record = time[zero : e.end] - t0
+    f_record = values[zero : e.end]
+    header = dict(header)
+    if suffix:
+        header["test_id"] = f"{header['test_id']}{suffix}"
     columns, header, tf_source = _with_film(
         header, film, frame_rate, frame_zero, t0, time, t_record, f_record, unit
     )
-    notices = []
-    header = _import_keys(header, table, film, time_zero, t0, zero, offset, unit, how)
-    record = make_record(header, columns, source=str(force))
+    header = _import_keys(header, log, e, film, time_zero, t0, zero, offset, unit)
+    if tare_note and log.kind == "specific-force":
+        header["tare"] = tare_note.split(": ", 1)[-1]
+    record = make_record(header, columns, source=source)
     if tf_source == "none":
         notices.append(
             f"{record.test_id}: no film and no filling_time: written force-only; it "
             "cannot be extracted without a filling time"
         )
-    if not details:
-        for notice in notices:
-            warnings.warn(notice, DataWarning, stacklevel=2)
-        return record
-    return ImportResult(record, t0, zero, offset, tf_source, notices)
+    if not e.settled and log.duration is None and e.end < time.size:
+        notices.append(
+            f"{record.test_id}: the load had not settled within "
+            f"{SETTLE_TOLERANCE:.0%} of its weight when the crop ended, "
+            f"{e.duration:.3f} s after the snatch (at the next long low stretch, or "
+            f"{MAX_FILLING_TIMES:g} filling times); --duration sets the length"
+        )
+    return ImportResult(record, t0, zero - e.start, offset, tf_source, notices, e, log)
 
 
-def _header_and_conditions(conditions, fields):
+def _tared(log: FlightLog, e: Event):
+    """The force with the offset measured before line stretch removed."""
+    quiet = slice(e.start, e.stretch)
+    if e.stretch <= e.start:
+        raise TableError(
+            "--tare needs pre-trigger samples (before line stretch), found none",
+            source=log.table.source,
+            field="force",
+        )
+    t = log.time
+    span = f"{log.reading(float(t[e.start]))} to {log.reading(float(t[e.stretch - 1]))}"
+    if log.kind == "force" or log.kind == "kinematic":
+        offset = float(np.mean(log.force[quiet]))
+        shown = offset if log.values is None else float(np.mean(log.values[quiet]))
+        return (
+            log.force - offset,
+            shown,
+            f"{log.table.source}: tare: the mean force before line stretch ({span}) "
+            "removed",
+        )
+    reading = np.abs(_combined([a[quiet] for a in log.axes], log.sign)) / STANDARD_GRAVITY
+    level = float(np.median(reading))
+    length = float(t[e.stretch - 1] - t[e.start])
+    if level > TARE_FREE_FALL or length < TARE_MIN_FALL:
+        raise TableError(
+            "--tare on a specific-force log: an accelerometer's zero is what it reads "
+            f"at 0 g, which only a free fall gives; found {level:.3g} g (median) over "
+            f"the {length:.3g} s before line stretch ({span}), where a free fall reads "
+            f"below {TARE_FREE_FALL:g} g for {TARE_MIN_FALL:g} s or more (hanging still "
+            "an accelerometer reads 1 g, which is no offset): leave --tare off",
+            source=log.table.source,
+            field="--tare",
+        )
+    offsets = [float(np.mean(a[quiet])) for a in log.axes]
+    axes = [a - o for a, o in zip(log.axes, offsets, strict=True)]
+    m = log.weight / STANDARD_GRAVITY
+    force = m * _combined(axes, log.sign)
+    shown = ", ".join(f"{o / STANDARD_GRAVITY:+.4f} g" for o in offsets)
+    return (
+        force,
+        None,
+        f"{log.table.source}: tare: zero-g offsets {shown} from the free fall before "
+        f"line stretch ({span}, {level:.3g} g median); the load's own drag there "
+        "counts as offset",
+    )
+
+
+def _header_and_conditions(conditions, fields, need_id: bool = True):
     if conditions is None:
         sheet, lines, name = {}, {}, "options"
     elif isinstance(conditions, dict):
@@ -443,11 +898,13 @@ def _header_and_conditions(conditions, fields):
         {"test_id": header.pop("test_id", ""), **header} if "test_id" in header else header
     )
     if not header.get("test_id", "").strip():
-        raise MissingFieldError(
-            "expected the key 'test_id' (in the test sheet or --test-id), found none",
-            source=name,
-            field="test_id",
-        )
+        if need_id:
+            raise MissingFieldError(
+                "expected the key 'test_id' (in the test sheet or --test-id), found none",
+                source=name,
+                field="test_id",
+            )
+        header = {"test_id": "log", **header}
     return header, conditions_from_fields(header, source=name, lines=lines)
 
 
@@ -518,24 +975,37 @@ def _check_film_span(film: Film, time: np.ndarray) -> None:
         )
 
 
-def _import_keys(header, table, film, time_zero, t0, zero, offset, unit, how) -> dict:
+def _import_keys(header, log: FlightLog, e: Event, film, time_zero, t0, zero, offset, unit):
     header = dict(header)
-    sources = f"log {Path(table.source).name}"
+    sources = f"log {Path(log.table.source).name}"
     if film is not None:
         sources += f"; film {Path(film).name}"
     header["imported_from"] = sources
     header["time_zero"] = {
-        "snatch": f"snatch-force peak, at {t0:.9g} s on the log's clock",
-        "line-stretch": f"line stretch, at {t0:.9g} s on the log's clock",
-        "keep": "the log's own zero",
+        "snatch": f"snatch-force peak, at {log.reading(t0)} on the log's clock",
+        "line-stretch": f"line stretch, at {log.reading(t0)} on the log's clock",
+        "keep": "the log's own zero"
+        + (f" ({log.clock.reading(0.0)})" if log.clock.epoch is not None else ""),
     }[time_zero]
-    header["pre_trigger_rows"] = str(zero)
+    header["pre_trigger_rows"] = str(zero - e.start)
+    if len(log.events) > 1 or e.free_fall > 0:
+        header["event"] = (
+            f"{e.number} of {len(log.events)} in the log, cropped from "
+            f"{log.reading(float(log.time[e.start]))} to "
+            f"{log.reading(float(log.time[e.end - 1]))}"
+            + (" (settled)" if e.settled else "")
+        )
     if offset is not None:
         header["tare_offset"] = f"{offset!r} {unit}"
-    if how is not None:
-        note = f"force from the load's acceleration ({how}): F = m_l (g cos(theta) - a)" + (
-            " - q S_load" if header.get("load_drag_area") else ""
-        )
+    if log.how is not None:
+        drag = " - q S_load" if header.get("load_drag_area") else ""
+        if log.kind == "specific-force":
+            note = f"force from the load's specific force ({log.how}): F = m_l |f|{drag}"
+        else:
+            note = (
+                f"force from the load's acceleration ({log.how}, a measured dv/dt): "
+                f"F = m_l (g cos(theta) - a){drag}"
+            )
         header["notes"] = f"{header['notes']}; {note}" if header.get("notes") else note
     return header
 
@@ -547,6 +1017,10 @@ MANIFEST_OPTIONS = (
     "force_column",
     "acceleration_column",
     "acceleration_unit",
+    "acceleration_kind",
+    "counter_column",
+    "event",
+    "duration",
     "force_unit",
     "force_scale",
     "time_column",

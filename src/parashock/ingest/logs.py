@@ -55,11 +55,15 @@ class RawColumn:
         The unit as written (``None`` when the log gives none).
     values : numpy.ndarray
         Floats for a numeric column (NaN for an empty cell), else the cells' text.
+    unit_source : str
+        Where the unit was written, for messages: ``"header"``, ``"units row
+        (line N)"`` or ``"channel properties"``.
     """
 
     name: str
     unit: str | None
     values: np.ndarray
+    unit_source: str = "header"
 
     @property
     def numeric(self) -> bool:
@@ -105,10 +109,18 @@ class RawTable:
     def column(self, name: str, option: str) -> RawColumn:
         """The column called ``name`` (or its 1-based number), with a named error.
 
-        Names are matched as written, then ignoring case, spaces and underscores.
+        Names are matched as written, then ignoring case, spaces and underscores;
+        a name given with its unit as the header writes it (``Time(s)``) is the
+        column ``Time``.
         """
         if name in self.columns:
             return self.columns[name]
+        bare = split_label(name)[0]
+        if bare != name and bare and not name.isdigit():
+            try:
+                return self.column(bare, option)
+            except MissingFieldError:
+                pass
         wanted = _fold(name)
         matches = [c for key, c in self.columns.items() if _fold(key) == wanted]
         if not matches and "/" not in name:  # a TDMS channel named without its group
@@ -282,21 +294,33 @@ def _layout(lines: list[str], delimiter: str, decimal: str, source: str):
 
 
 def _is_units_row(cells: list[str]) -> bool:
-    """A row of units only: ``[s]``, ``(N)``, ``lbf``, ``g``..."""
-    from parashock.units import _parse_units
+    """A row of units only: ``[s]``, ``(N)``, ``lbf``, ``g``, ``°/1e7``...
 
+    No cell is a number, and at least a quarter of the filled cells are units pint
+    knows or are written in brackets: a logger's own units (``°/1e7``, ``°/10``,
+    ``mPA``, ``Gauss``) stand beside known ones, and the importer decides, column by
+    column, whether it needs them.
+    """
     filled = [c.strip() for c in cells if c.strip()]
     if not filled:
         return False
+    known = 0
     for cell in filled:
         inner = re.match(r"^[\[(](.*)[\])]$", cell)
         text = inner.group(1) if inner else cell
-        if _NUMBER.match(text):
+        if _NUMBER.match(text) or _CLOCK.match(text):
             return False
-        try:
-            _parse_units(text.replace("counts", "count"))
-        except Exception:
-            return False
+        known += bool(inner) or _is_unit(text)
+    return known >= 1 and 4 * known >= len(filled)
+
+
+def _is_unit(text: str) -> bool:
+    from parashock.units import _parse_units
+
+    try:
+        _parse_units(text.replace("counts", "count"))
+    except Exception:  # pint raises several kinds (and AssertionError) on odd text
+        return False
     return True
 
 
@@ -314,7 +338,9 @@ def _preamble(lines: list[str], end: int) -> dict[str, str]:
     return out
 
 
-def _columns_from_frame(frame: pd.DataFrame, labels, unit_cells, source) -> dict:
+def _columns_from_frame(
+    frame: pd.DataFrame, labels, unit_cells, source, units_line: int | None = None
+) -> dict:
     """Name the frame's columns, drop the empty ones, keep numbers as floats."""
     columns: dict[str, RawColumn] = {}
     for j in range(frame.shape[1]):
@@ -324,11 +350,13 @@ def _columns_from_frame(frame: pd.DataFrame, labels, unit_cells, source) -> dict
         if not label.strip() and series.isna().all():
             continue  # a trailing delimiter, or an unused channel
         name, unit = split_label(label or f"column {j + 1}", unit_cell)
+        from_row = unit is not None and split_label(label or "x")[1] is None
         if series.isna().all():
             continue
         if name in columns:
             raise TableError(
-                f"expected each column once, found '{name}' twice",
+                f"expected each column once, found '{name}' twice"
+                + (" (in the column header, above the units row)" if units_line else ""),
                 source=source,
                 field=name,
             )
@@ -337,7 +365,8 @@ def _columns_from_frame(frame: pd.DataFrame, labels, unit_cells, source) -> dict
             values = values.astype(float)
         else:
             values = np.array(["" if _missing(v) else str(v) for v in values], dtype=object)
-        columns[name] = RawColumn(name, unit, values)
+        where = f"units row (line {units_line})" if from_row and units_line else "header"
+        columns[name] = RawColumn(name, unit, values, where)
     return columns
 
 
@@ -377,7 +406,9 @@ def _read_text(path: Path) -> RawTable:
     blank = frame.isna().all(axis=1).to_numpy()
     frame, line_numbers = frame[~blank].reset_index(drop=True), line_numbers[~blank]
     frame = frame.apply(lambda s: _numeric_or_text(s, decimal))
-    columns = _columns_from_frame(frame, labels, unit_cells, source)
+    columns = _columns_from_frame(
+        frame, labels, unit_cells, source, units + 1 if units is not None else None
+    )
     preamble = _preamble(lines, header if header is not None else first)
     return RawTable(source, columns, line_numbers, preamble, "line")
 
@@ -445,7 +476,9 @@ def _read_workbook(path: Path, sheet: str | None) -> RawTable:
             s.map(lambda v: "" if _missing(v) else _cell_text(v)), "."
         )
     )
-    columns = _columns_from_frame(body, labels, unit_cells, source)
+    columns = _columns_from_frame(
+        body, labels, unit_cells, source, units + 1 if units is not None else None
+    )
     preamble = _preamble(
         [",".join(r) for r in cells], header if header is not None else first
     )
@@ -491,7 +524,7 @@ def _read_tdms(path: Path) -> RawTable:
                 continue  # channels at another rate: not this table's
             unit = channel.properties.get("unit_string") or None
             name = f"{group.name}/{channel.name}"
-            columns[name] = RawColumn(name, unit, data)
+            columns[name] = RawColumn(name, unit, data, "channel properties")
             if time is None and "wf_increment" in channel.properties:
                 time = channel.time_track()
     if not columns:

@@ -15,17 +15,27 @@ from __future__ import annotations
 
 import re
 import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 from scipy.signal import find_peaks
 
-from parashock.exceptions import DataWarning, MissingFieldError, OptionsError, TableError
+from parashock.exceptions import (
+    DataWarning,
+    InputError,
+    MissingFieldError,
+    OptionsError,
+    TableError,
+    UnitError,
+)
 from parashock.ingest.logs import RawTable, _fold
-from parashock.units import to_si
+from parashock.units import parse_unit, to_si
 
 __all__ = [
     "TIME_NAMES",
+    "Clock",
+    "read_clock",
     "log_time",
     "parse_rate",
     "find_snatch",
@@ -51,7 +61,22 @@ TIME_NAMES = (
 """Column names (folded: lower case, no spaces or underscores) taken as the clock."""
 
 _SECOND_NAMES = ("second", "seconds", "sec", "wholeseconds")
-_INDEX_NAMES = ("sample", "sampleindex", "index", "sampleinsecond", "subsample")
+_INDEX_NAMES = (
+    "sample",
+    "sampleindex",
+    "index",
+    "sampleinsecond",
+    "subsample",
+    "fraction",
+    "counter",
+    "subsecond",
+    "tick",
+    "ticks",
+)
+
+EPOCH_THRESHOLD = 1e8
+"""A numeric clock whose first reading exceeds this many seconds (3.2 years) counts
+seconds since an epoch (Unix time): it is made relative to its first sample. [s]"""
 
 SNATCH_MIN_RISE = 0.01
 """A snatch peak rises at least this fraction of the log's largest rise above the
@@ -115,43 +140,177 @@ def _find(table: RawTable, names) -> str | None:
     return None
 
 
+@dataclass
+class Clock:
+    """The time of every row of a log, and which of its clocks gave it.
+
+    Attributes
+    ----------
+    time : numpy.ndarray
+        Strictly increasing times on the log's clock. [s]
+    name : str
+        What gave them, for messages (``"'ChipTime'"``, ``"'Time' + 'Fraction'"``).
+    epoch : float or None
+        Unix time of ``time == 0`` when the clock counts seconds since the epoch
+        (then ``time`` starts at 0 at the first sample). [s]
+    day : pandas.Timestamp or None
+        The midnight that date-time text counts from (text clocks).
+    origin : float
+        Seconds since midnight (or ``day``) of ``time == 0``, for text clocks. [s]
+    notes : list of str
+        What the user should know (another clock passed over, say).
+    """
+
+    time: np.ndarray
+    name: str
+    epoch: float | None = None
+    day: object = None
+    origin: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def reading(self, t: float) -> str | None:
+        """The log's own clock at log time ``t``, as text with ms (or None)."""
+        if self.epoch is not None:
+            stamp = pd.Timestamp(self.epoch + t, unit="s", tz="UTC")
+            return stamp.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+        if self.origin is None:
+            return None
+        seconds = self.origin + t
+        if self.day is not None:
+            stamp = self.day + pd.Timedelta(seconds=seconds)
+            return stamp.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
+        stamp = pd.Timestamp(0) + pd.Timedelta(seconds=seconds % 86400.0)
+        return stamp.strftime("%H:%M:%S.%f")[:-3]
+
+    def seconds(self, text, option: str) -> float:
+        """Log time of a time given as seconds or as the log's own clock. [s]
+
+        ``"63.5"`` and ``"63.5 s"`` are seconds on the log's clock (as the events
+        table prints them); ``"12:46:30.5"``, a date-time or a Unix time are the
+        log's own clock readings.
+        """
+        value = str(text).strip()
+        match = re.match(r"^([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)\s*(s)?$", value)
+        if match:
+            number = float(match.group(1))
+            if self.epoch is not None and number > EPOCH_THRESHOLD:
+                return number - self.epoch
+            return number
+        try:
+            if self.epoch is not None:
+                stamp = pd.Timestamp(value)
+                stamp = stamp.tz_localize("UTC") if stamp.tzinfo is None else stamp
+                return stamp.timestamp() - self.epoch
+            if self.origin is not None:
+                given = pd.Series([value], dtype="string")
+                return float(_clock_seconds(given, self.day)[0][0]) - self.origin
+        except (ValueError, TypeError):
+            pass
+        raise OptionsError(
+            f"{option}: expected seconds on the log's clock ('63.5') or its clock "
+            f"reading ('12:46:30.500'), found '{text}'"
+        )
+
+
 def log_time(
     table: RawTable,
     *,
     time_column: str | None = None,
     sample_rate=None,
     start: str | None = None,
+    counter_column: str | None = None,
 ) -> np.ndarray:
-    """The time of every row of a log on its own clock. [s]
+    """The time of every row of a log on its own clock (:func:`read_clock`). [s]"""
+    return read_clock(
+        table,
+        time_column=time_column,
+        sample_rate=sample_rate,
+        start=start,
+        counter_column=counter_column,
+    ).time
+
+
+def _clock_candidates(table: RawTable) -> list[str]:
+    """Columns that may be the clock, in order of preference.
+
+    By name, in the order of :data:`TIME_NAMES`, then any other whose name holds
+    'time' or 'clock'.
+    """
+    named = [n for key in TIME_NAMES for n in table.columns if _fold(n) == key]
+    others = [
+        n
+        for n in table.columns
+        if n not in named and ("time" in _fold(n) or "clock" in _fold(n))
+    ]
+    return list(dict.fromkeys(named + others))
+
+
+def read_clock(
+    table: RawTable,
+    *,
+    time_column: str | None = None,
+    sample_rate=None,
+    start: str | None = None,
+    counter_column: str | None = None,
+) -> Clock:
+    """The log's clock: the time of every row, and which column gave it.
 
     Parameters
     ----------
     table : RawTable
         The log.
     time_column : str, optional
-        The clock's column (default: found by name, :data:`TIME_NAMES`).
+        The clock's column (default: found by name, :data:`TIME_NAMES` first, then
+        any name with 'time' or 'clock' in it; of several, the first that is
+        strictly increasing: a chip's clock over a PC's receive clock that repeats
+        its stamps over a batch).
     sample_rate : str or float, optional
         Samples per second: makes the clock when there is no time column, or gives
-        the rate of a sample index within whole seconds.
+        the rate of a sample counter within whole seconds.
     start : str, optional
         Clock or date-time that text times are measured from (default: the first
         sample).
+    counter_column : str, optional
+        A sample counter within the whole seconds of the time column
+        (default: found by name, ``Fraction``, ``Sample``, ``Counter``..., when the
+        time column holds whole seconds that repeat).
 
     Returns
     -------
-    numpy.ndarray
-        Strictly increasing times. [s]
+    Clock
+        An epoch clock (Unix seconds) is made relative to its first sample.
     """
     rate = None if sample_rate is None else parse_rate(sample_rate, "--sample-rate")
-    if time_column is None and table.time is not None:
-        return _increasing(np.asarray(table.time, dtype=float), table, "time track")
-    name = time_column
-    if name is None:
-        seconds, index = _find(table, _SECOND_NAMES), _find(table, _INDEX_NAMES)
-        if seconds is not None and index is not None:
-            return _seconds_and_index(table, seconds, index, rate)
-        name = _find(table, TIME_NAMES)
-    if name is None:
+    if time_column is None and counter_column is None and table.time is not None:
+        time = _increasing(np.asarray(table.time, dtype=float), table, "time track")
+        return Clock(time, "the channels' time track")
+    if counter_column is not None:
+        counter = table.column(counter_column, "--counter-column").name
+        whole = time_column or _find(table, _SECOND_NAMES) or _find(table, TIME_NAMES)
+        if whole is None:
+            raise MissingFieldError(
+                "expected a column of whole seconds for --counter-column (or "
+                f"--time-column), found columns {table.names()}",
+                source=table.source,
+                field="time",
+            )
+        return _epoch(
+            _seconds_and_index(
+                table, table.column(whole, "--time-column").name, counter, rate
+            ),
+            table,
+        )
+    if time_column is not None:
+        column = table.column(time_column, "--time-column")
+        clock = _one_clock(table, column, start)
+        if clock is None:
+            return _repeating(table, column, start, rate, [])
+        return clock
+    seconds, index = _find(table, _SECOND_NAMES), _find(table, _INDEX_NAMES)
+    if seconds is not None and index is not None:
+        return _epoch(_seconds_and_index(table, seconds, index, rate), table)
+    names = [n for n in _clock_candidates(table) if _timelike(table, table.columns[n])]
+    if not names:
         if rate is None:
             raise MissingFieldError(
                 "expected a time column (a name such as time, t, elapsed, timestamp or "
@@ -159,17 +318,54 @@ def log_time(
                 source=table.source,
                 field="time",
             )
-        return np.arange(len(table)) / rate
-    column = table.column(name, "--time-column")
+        return Clock(np.arange(len(table)) / rate, f"the sample rate {rate:g} Hz")
+    passed = []
+    for name in names:
+        clock = _one_clock(table, table.columns[name], start)
+        if clock is not None:
+            if passed:
+                clock.notes.append(
+                    f"{table.source}: took the clock '{name}' (strictly increasing); "
+                    + ", ".join(f"'{n}'" for n in passed)
+                    + " repeats or goes back (--time-column chooses)"
+                )
+            return clock
+        passed.append(name)
+    return _repeating(table, table.columns[names[0]], start, rate, names[1:])
+
+
+def _timelike(table: RawTable, column) -> bool:
+    """Whether a column found by its name may be the clock (``T(°)`` may not).
+
+    Text, no unit, or a unit of time.
+    """
+    if not column.numeric or column.unit is None:
+        return True
+    try:
+        parse_unit(column.unit, "time", field=column.name, source=table.source)
+    except InputError:
+        return False
+    return True
+
+
+def _one_clock(table: RawTable, column, start) -> Clock | None:
+    """One column as the clock, or None when it is not strictly increasing."""
     if column.numeric:
         unit = column.unit
+        notes = []
         if unit is None:
-            warnings.warn(
-                f"{table.source}, column '{column.name}': no unit given, read as seconds",
-                DataWarning,
-                stacklevel=2,
+            notes.append(
+                f"{table.source}, column '{column.name}': no unit given, read as seconds"
             )
             unit = "s"
+        try:
+            unit = parse_unit(unit, "time", field=column.name, source=table.source)
+        except InputError as exc:
+            raise UnitError(
+                f"{exc.message} (the clock's unit, from the {column.unit_source})",
+                source=table.source,
+                field=column.name,
+            ) from None
         seconds = to_si(column.values, unit, "time")
         if np.isnan(seconds).any():
             k = int(np.argmax(np.isnan(seconds)))
@@ -179,8 +375,51 @@ def log_time(
                 line=int(table.lines[k]),
                 field=column.name,
             )
-        return _increasing(seconds, table, column.name)
-    return _increasing(_text_times(column, table, start), table, column.name)
+        if not np.all(np.diff(seconds) > 0):
+            return None
+        for note in notes:
+            warnings.warn(note, DataWarning, stacklevel=3)
+        return _epoch(Clock(seconds, f"'{column.name}'"), table)
+    seconds, day, origin = _text_times(column, table, start)
+    if not np.all(np.diff(seconds) > 0):
+        return None
+    return Clock(seconds, f"'{column.name}'", day=day, origin=origin)
+
+
+def _epoch(clock: Clock, table: RawTable) -> Clock:
+    """An epoch clock made relative to its first sample."""
+    first = float(clock.time[0]) if clock.time.size else 0.0
+    if first > EPOCH_THRESHOLD:
+        clock.epoch = first
+        clock.time = clock.time - first
+    return clock
+
+
+def _repeating(table, column, start, rate, others) -> Clock:
+    """No clock is strictly increasing: whole seconds with a counter, or an error."""
+    index = _find(table, _INDEX_NAMES)
+    if column.numeric and index is not None and index != column.name:
+        return _epoch(_seconds_and_index(table, column.name, index, rate), table)
+    if column.numeric:
+        values = to_si(column.values, column.unit or "s", "time")
+    else:
+        values = _text_times(column, table, start)[0]
+    hint = (
+        "; the other clocks (" + ", ".join(f"'{n}'" for n in others) + ") neither"
+        if others
+        else ""
+    )
+    try:
+        _increasing(values, table, column.name)
+    except TableError as exc:
+        raise TableError(
+            f"{exc.message}{hint}: choose the clock with --time-column, or give "
+            "--counter-column for a sample counter within whole seconds",
+            source=table.source,
+            line=exc.line,
+            field=column.name,
+        ) from None
+    return Clock(values, f"'{column.name}'")  # pragma: no cover - increasing after all
 
 
 def _seconds_and_index(table, seconds_name, index_name, rate) -> np.ndarray:
@@ -190,7 +429,8 @@ def _seconds_and_index(table, seconds_name, index_name, rate) -> np.ndarray:
     if rate is None:
         rate = float(np.nanmax(index)) - first + 1  # samples in a whole second
     t = whole + (index - first) / rate
-    return _increasing(t, table, f"{seconds_name} + {index_name}")
+    name = f"'{seconds_name}' + '{index_name}'"
+    return Clock(_increasing(t, table, name), f"{name} at {rate:g} samples/s")
 
 
 def _clock_seconds(text: pd.Series, day=None) -> tuple[np.ndarray, object]:
@@ -209,7 +449,12 @@ def _clock_seconds(text: pd.Series, day=None) -> tuple[np.ndarray, object]:
     return pd.to_timedelta(clock).dt.total_seconds().to_numpy(), None
 
 
-def _text_times(column, table: RawTable, start) -> np.ndarray:
+def _text_times(column, table: RawTable, start):
+    """Clock text as seconds: ``(seconds, day, origin)``.
+
+    Seconds from the origin, the day of date-times (or None), and the origin in
+    seconds since midnight (or since ``day``).
+    """
     text = pd.Series(column.values, dtype="string")
     try:
         seconds, day = _clock_seconds(text)
@@ -235,7 +480,7 @@ def _text_times(column, table: RawTable, start) -> np.ndarray:
             raise OptionsError(
                 f"--log-start: expected a clock or a date-time, found '{start}'"
             ) from None
-    return seconds - origin
+    return seconds - origin, day, float(origin)
 
 
 def _parses(text: str) -> bool:

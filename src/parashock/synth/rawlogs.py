@@ -15,7 +15,10 @@ Styles of log (``style``):
   trailing column;
 - ``xlsx``: a workbook, units in a row of their own under the header;
 - ``tdms``: NI TDMS, a waveform channel with ``unit_string`` lbf;
-- ``accel``: comma-delimited acceleration ``ax(g)`` of the load.
+- ``accel``: comma-delimited ``ax(g)``, what an accelerometer on the load reads along
+  the riser (specific force, ``F / (m_l g)``: gravity does not show);
+- ``accel-kinematic``: the same file holding the load's dv/dt along the path instead
+  (``g cos(theta) - F / m_l``, in g), as tracking gives it.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from parashock.units import STANDARD_GRAVITY, from_si, to_si
 
 __all__ = ["RawTest", "write_raw_test", "STYLES", "COUNTS_SCALE"]
 
-STYLES = ("comma", "tab", "semicolon", "xlsx", "tdms", "accel")
+STYLES = ("comma", "tab", "semicolon", "xlsx", "tdms", "accel", "accel-kinematic")
 
 COUNTS_SCALE = 0.0125
 """Force per count of the ``semicolon`` style's load cell. [lbf]"""
@@ -134,7 +137,9 @@ def write_raw_test(
     fps = float(fps if fps is not None else round(rng.uniform(24, 64), 2))
     film = folder / f"{name}-film.csv"
     frame_zero = _write_film(record, film, fps, pre)
-    options.update(frame_rate=f"{fps!r} fps", frame_zero=frame_zero, tare=style != "accel")
+    options.update(
+        frame_rate=f"{fps!r} fps", frame_zero=frame_zero, tare=not style.startswith("accel")
+    )
     return RawTest(log, film, sheet, options, pre, offset, fps)
 
 
@@ -186,12 +191,16 @@ def _write_log(style, stem: Path, clock, force_lbf, record, offset):
     path = stem.with_suffix(".csv")
     c = record.conditions
     force_n = to_si(force_lbf - offset, "lbf", "force")
+    if c.load_drag_area:
+        raise ValueError("the accel styles write loads without drag (load_drag_area)")
+    if style == "accel":
+        reading = force_n / c.suspended_mass / STANDARD_GRAVITY
+        _write_rows(path, ["t [s]", "ax(g)"], [clock, reading], ",", ".")
+        return path, {"acceleration_column": "ax"}
     g_cos = STANDARD_GRAVITY * math.cos(c.trajectory_angle)
     acceleration = (g_cos - force_n / c.suspended_mass) / STANDARD_GRAVITY
-    if c.load_drag_area:
-        raise ValueError("the accel style writes loads without drag (load_drag_area)")
     _write_rows(path, ["t [s]", "ax(g)"], [clock, acceleration], ",", ".")
-    return path, {"acceleration_column": "ax"}
+    return path, {"acceleration_column": "ax", "acceleration_kind": "kinematic"}
 
 
 def _write_rows(path, labels, columns, delimiter, decimal, preamble=()):
