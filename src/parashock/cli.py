@@ -1288,7 +1288,11 @@ def _print_sweep(summary, args) -> None:
     from parashock.units import from_si, unit_table
 
     unit = unit_table(args.units)["force"]
-    print(f"wrote {_count(summary.cases, 'case')} to {args.out} ({summary.failed} failed)")
+    print(
+        f"wrote {_count(summary.cases, 'case')} to {args.out} ({summary.failed} failed, "
+        f"{summary.extrapolated} extrapolated: outside the model's range, marked in "
+        "their status)"
+    )
     if summary.percentiles:
         text = ", ".join(
             f"P{p:g} {from_si(v, unit, 'force'):.5g}"
@@ -1416,11 +1420,15 @@ def _run_predict(args) -> int:
     else:
         result = solve(functions, conditions, options, filling_time=imposed)
     u = unit_table(args.units)
+    from parashock.forward.results import extrapolation_note
+
+    status = extrapolation_note(conditions, result.peak_time, result.filling_time) or "ok"
 
     def q(value, kind):
         return {"value": float(from_si(value, u[kind], kind)), "unit": u[kind]}
 
     summary = {
+        "status": status,
         "max_force": q(result.max_force, "force"),
         "peak_time": q(result.peak_time, "time"),
         "filling_time": q(result.filling_time, "time"),
@@ -1472,6 +1480,8 @@ def _run_predict(args) -> int:
             print(f"{'interval':22s} none: {why_not}")
         print(f"{'opening_force_factor':22s} {result.opening_force_factor:.4f}")
         print(f"{'mode':22s} {options.mode} (t_f {summary['filling_time_source']})")
+        if status != "ok":
+            print(f"{'status':22s} {status} (outside the model's range)")
         print("classic estimates:")
         for name, item in summary["baselines"].items():
             force, tf = item["max_force"], item["filling_time"]

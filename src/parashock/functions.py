@@ -112,6 +112,15 @@ def inflow_interpolant(T, inflow_ratio) -> CubicSpline:
     return CubicSpline(T, inflow_ratio, axis=0)
 
 
+AREA_RATIO_MAX = 3.0
+"""The largest area ratio Sp/Sp_max a table may hold: an overinflation beyond three
+times the full-open area is no canopy's. [-]"""
+
+INFLOW_RATIO_MAX = 100.0
+"""The largest magnitude of the inflow ratio a table may hold (the derived tables lie
+within 0 to 1). [-]"""
+
+
 @dataclass(eq=False)
 class InputFunctions:
     """A tabulated pair of area and inflow functions on 0 <= T <= 1.
@@ -184,6 +193,20 @@ class InputFunctions:
             )
         if abs(a[-1] - 1) > 1e-3:
             fail(f"expected area_ratio = 1 at T = 1, found {a[-1]:.6g}", "area_ratio")
+        if np.any(a > AREA_RATIO_MAX):
+            k = int(np.argmax(a > AREA_RATIO_MAX))
+            fail(
+                f"expected an area ratio of at most {AREA_RATIO_MAX:g}, found {a[k]:g} at "
+                f"T = {t[k]:g}",
+                "area_ratio",
+            )
+        if np.any(np.abs(phi) > INFLOW_RATIO_MAX):
+            k = int(np.argmax(np.abs(phi) > INFLOW_RATIO_MAX))
+            fail(
+                f"expected an inflow ratio within +-{INFLOW_RATIO_MAX:g}, found "
+                f"{phi[k]:g} at T = {t[k]:g}",
+                "inflow_ratio",
+            )
         self.T[0], self.T[-1] = 0.0, 1.0
 
     # ------------------------------------------------------------------ evaluation

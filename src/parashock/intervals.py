@@ -317,16 +317,22 @@ class Calibration:
                 q: np.array([np.nan if r is None else r for r in record["residuals"][q]])
                 for q in QUANTITIES
             }
+            fold_of = np.asarray(record["fold_of"], dtype=int)
+            tests = list(record["tests"])
+            if fold_of.ndim != 1 or fold_of.size != len(tests):
+                raise ValueError(f"{fold_of.size} folds of {len(tests)} tests")
+            if fold_of.size and not (0 <= fold_of.min() and fold_of.max() < groups):
+                raise ValueError(f"a fold number outside 0 to {groups - 1}")
+            for q, values in residuals.items():
+                if values.shape != (len(tests),):
+                    raise ValueError(
+                        f"{values.size} residuals of {q} for {len(tests)} tests"
+                    )
             return cls(
-                record["mode"],
-                record["method"],
-                record["by"],
-                folds,
-                np.asarray(record["fold_of"], dtype=int),
-                residuals,
-                list(record["tests"]),
-            )
-        except (KeyError, ValueError, TypeError) as exc:
+                record["mode"], record["method"], record["by"], folds, fold_of,
+                residuals, tests,
+            )  # fmt: skip
+        except (KeyError, ValueError, TypeError, IndexError, AttributeError) as exc:
             raise FunctionTableError(
                 f"expected the 'intervals' header line and its fold columns, found them "
                 f"incomplete ({exc})",

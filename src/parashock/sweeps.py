@@ -356,10 +356,7 @@ def _solve_chunk(job: _Job, start: int, stop: int) -> pd.DataFrame:
     out.insert(0, "case", np.arange(start, stop))
     for q in SWEEP_COLUMNS[:-1]:
         out[q] = getattr(batch, q)
-    out["status"] = [
-        "ok" if i not in batch.failures else f"failed: {batch.failures[i]}"
-        for i in range(len(cases))
-    ]
+    out["status"] = [batch.status(i) for i in range(len(cases))]
     if job.intervals is not None:
         calibration, level = job.intervals
         low, high = calibration.intervals(cases, level, job.options)["max_force"]
@@ -374,6 +371,8 @@ class SweepSummary:
     Attributes
     ----------
     cases, failed : int
+    extrapolated : int
+        Cases solved but outside the model's range (their ``status`` says why).
     percentiles : dict of float to float
         F_max at the 50th, 90th, 99th and 99.9th percentiles of the solved cases. [N]
     worst : pandas.Series
@@ -391,6 +390,7 @@ class SweepSummary:
     influence: dict = field(default_factory=dict)
     path: Path | None = None
     sample: pd.DataFrame | None = None
+    extrapolated: int = 0
 
 
 PERCENTILES = (50.0, 90.0, 99.0, 99.9)
@@ -614,12 +614,12 @@ def _run(job, n, chunk, client, progress, out):
     if out is None:
         table = pd.concat(list(_chunks(job, n, chunk, client, progress)), ignore_index=True)
         force = table["max_force"].to_numpy(dtype=float)
-        failed = int(np.sum(table["status"] != "ok"))
+        failed = _count(table["status"])
         return table, _summary(table, force, failed, n, None)
     from parashock.io.atomic import commit_outputs
 
     keep = max(1, math.ceil(n / _SUMMARY_ROWS))
-    kept, forces, failed = [], [], [0]
+    kept, forces, failed = [], [], [0, 0]
 
     def write(tmp: Path) -> None:
         writer = _Writer(tmp)
@@ -628,14 +628,24 @@ def _run(job, n, chunk, client, progress, out):
                 writer.write(rows)
                 kept.append(rows[rows["case"] % keep == 0])
                 forces.append(rows["max_force"].to_numpy(dtype=float))
-                failed[0] += int(np.sum(rows["status"] != "ok"))
+                counts = _count(rows["status"])
+                failed[0] += counts[0]
+                failed[1] += counts[1]
         finally:
             writer.close()
 
     path = Path(out)
     commit_outputs({path: write})
     table = pd.concat(kept, ignore_index=True)
-    return None, _summary(table, np.concatenate(forces), failed[0], n, path)
+    return None, _summary(table, np.concatenate(forces), tuple(failed), n, path)
+
+
+def _count(status: pd.Series) -> tuple[int, int]:
+    """(failed, extrapolated) cases of a status column."""
+    text = status.astype(str)
+    return int(text.str.startswith("failed").sum()), int(
+        text.str.startswith("extrapolated").sum()
+    )
 
 
 def _job(functions, cases, spec, options, level) -> _Job:
@@ -679,7 +689,7 @@ def _job(functions, cases, spec, options, level) -> _Job:
     )
 
 
-def _summary(table: pd.DataFrame, force, failed: int, cases: int, path) -> SweepSummary:
+def _summary(table: pd.DataFrame, force, counts, cases: int, path) -> SweepSummary:
     """Percentiles of every case's F_max; the worst case and the inputs' influence.
 
     The last two come from ``table``: every case, or a regular subsample of a long
@@ -699,4 +709,7 @@ def _summary(table: pd.DataFrame, force, failed: int, cases: int, path) -> Sweep
         values = table[name].to_numpy(dtype=float)
         if good.sum() > 2 and np.ptp(values[good]) > 0:
             influence[name] = float(stats.spearmanr(values[good], shown[good]).statistic)
-    return SweepSummary(cases, failed, percentiles, worst, influence, path, table)
+    failed, extrapolated = counts
+    return SweepSummary(
+        cases, failed, percentiles, worst, influence, path, table, extrapolated
+    )

@@ -11,6 +11,7 @@ import math
 import re
 from functools import lru_cache
 
+import numpy as np
 import pint
 
 from parashock.exceptions import OptionsError, UnitError, ValueRangeError
@@ -204,10 +205,15 @@ def si_factor(unit_text: str, kind: str) -> tuple[float, float]:
     """
     if kind == "dimensionless" and not unit_text.strip():
         return 1.0, 0.0
-    unit = _parse_units(_effective_unit(unit_text, kind))
-    target = DIMENSIONS[kind][1] or "dimensionless"
-    zero = ureg.Quantity(0.0, unit).to(target).magnitude
-    one = ureg.Quantity(1.0, unit).to(target).magnitude
+    try:
+        unit = _parse_units(_effective_unit(unit_text, kind))
+        target = DIMENSIONS[kind][1] or "dimensionless"
+        zero = ureg.Quantity(0.0, unit).to(target).magnitude
+        one = ureg.Quantity(1.0, unit).to(target).magnitude
+    except Exception as exc:  # pint: DimensionalityError, UndefinedUnitError, ...
+        raise UnitError(
+            f"expected a unit of {kind}, found '{unit_text}' ({exc.__class__.__name__})"
+        ) from None
     return one - zero, zero
 
 
@@ -226,10 +232,13 @@ def to_si(value, unit_text: str, kind: str):
     Returns
     -------
     float or numpy.ndarray
-        The magnitude in SI (m, kg, s, N, rad...).
+        The magnitude in SI (m, kg, s, N, rad...); a value that overflows comes back
+        infinite, silently: the readers check what they read for finiteness and name
+        the field.
     """
     scale, offset = si_factor(unit_text, kind)
-    return value * scale + offset
+    with np.errstate(over="ignore", invalid="ignore"):
+        return value * scale + offset
 
 
 def from_si(value, unit_text: str, kind: str):

@@ -37,7 +37,7 @@ from parashock.exceptions import (
     SolverError,
 )
 from parashock.forward.peaks import segment_peaks
-from parashock.forward.results import BatchResult, history_columns
+from parashock.forward.results import BatchResult, extrapolation_note, history_columns
 from parashock.functions import InputFunctions, area_interpolant, inflow_interpolant
 from parashock.options import ModelOptions
 from parashock.physics.dynamics import (
@@ -891,6 +891,7 @@ def solve_batch(
         failures.update({start + k: why for k, why in chunk_failures.items()})
         if hist is not None:
             chunk_histories.append(hist)
+    extrapolated = _flag_results(summary, conditions, failures)
     if failures and errors == "raise":
         k = min(failures)
         raise SolverError(
@@ -900,6 +901,7 @@ def solve_batch(
     return BatchResult(
         histories=_joined_histories(chunk_histories) if histories else None,
         failures=failures,
+        extrapolated=extrapolated,
         options=options,
         info={
             "solver": "batch RK4",
@@ -908,6 +910,33 @@ def solve_batch(
         },
         **summary,
     )
+
+
+def _flag_results(summary, conditions, failures) -> dict[int, str]:
+    """Cases whose result is not a number the model stands behind.
+
+    A result that is not finite and positive (F_max, t_f) becomes a failure with its
+    reason; the others outside the model's range are marked
+    (:func:`~parashock.forward.results.extrapolation_note`). Returns ``case ->
+    note`` of the marked ones.
+    """
+    force, tf, peak = summary["max_force"], summary["filling_time"], summary["peak_time"]
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.isfinite(force) & (force > 0) & np.isfinite(tf) & (tf > 0))
+    for k in np.flatnonzero(bad):
+        if int(k) not in failures:
+            failures[int(k)] = (
+                f"the result is not finite and positive (F_max = {force[k]:.4g} N, "
+                f"t_f = {tf[k]:.4g} s)"
+            )
+    for key in summary:
+        summary[key][bad] = np.nan
+    notes: dict[int, str] = {}
+    for k in np.flatnonzero(~bad):
+        note = extrapolation_note(conditions[int(k)], peak[k], tf[k])
+        if note:
+            notes[int(k)] = note
+    return notes
 
 
 def _joined_histories(parts: list[dict]) -> dict[str, np.ndarray]:

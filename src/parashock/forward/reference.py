@@ -8,7 +8,7 @@ The integration of the segments and the filling-time root are those of
 from __future__ import annotations
 
 from parashock.conditions import Conditions
-from parashock.exceptions import ConditionsError
+from parashock.exceptions import ConditionsError, GeometryDomainError
 from parashock.forward.results import ForwardResult
 from parashock.forward.segments import SingleBodyCase
 from parashock.forward.twobody import solve_two_body
@@ -99,10 +99,18 @@ def solve(
             n_points=n_points,
             t_eval=t_eval,
         )
-    case = SingleBodyCase(functions, conditions, options, method, rtol, atol)
-    imposed = imposed_filling_times(filling_time, [conditions], options)
-    if imposed is None:
-        tf, iterations = case.solve_filling_time()
-    else:
-        tf, iterations = float(imposed[0]), 0
-    return case.run(tf, n_points, iterations, t_eval)
+    try:
+        case = SingleBodyCase(functions, conditions, options, method, rtol, atol)
+        imposed = imposed_filling_times(filling_time, [conditions], options)
+        if imposed is None:
+            tf, iterations = case.solve_filling_time()
+        else:
+            tf, iterations = float(imposed[0]), 0
+        return case.run(tf, n_points, iterations, t_eval)
+    except GeometryDomainError as exc:
+        # the canopy model cannot hold the case: name the inputs it rests on
+        raise ConditionsError(
+            f"{exc.message}: the suspension lines are too short for the canopy (or the "
+            "nominal diameter too large for them)",
+            field="suspension_line_length",
+        ) from None

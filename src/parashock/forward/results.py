@@ -11,7 +11,14 @@ from parashock.conditions import Conditions
 from parashock.exceptions import OptionsError
 from parashock.options import ModelOptions
 
-__all__ = ["ForwardResult", "BatchResult", "HISTORY_COLUMNS", "history_columns"]
+__all__ = [
+    "ForwardResult",
+    "BatchResult",
+    "HISTORY_COLUMNS",
+    "EXTRAPOLATED_FILLING_DISTANCE",
+    "extrapolation_note",
+    "history_columns",
+]
 
 #: Columns of a force-time history, with the kind of quantity of each.
 HISTORY_COLUMNS = {
@@ -100,6 +107,41 @@ class ForwardResult:
         return np.interp(t, h["t"], h["force"], left=np.nan, right=np.nan)
 
 
+EXTRAPOLATED_FILLING_DISTANCE = 40.0
+"""A filling time beyond this many D0/v_s (five times Knacke's filling distance of
+solid flat canopies, 8) lies outside anything the functions were derived from. [-]"""
+
+
+def extrapolation_note(conditions, peak_time: float, filling_time: float) -> str | None:
+    """Why a solved case lies outside the model's range, or None.
+
+    ``extrapolated: peak at snatch``: the force peaks at t = 0, the drag of the
+    stretched-out canopy above any opening peak (a lightly loaded large canopy at high
+    speed). ``extrapolated: t_f = ... beyond 40 D0/v_s``: a filling time past
+    :data:`EXTRAPOLATED_FILLING_DISTANCE` nominal diameters of travel. The physics is
+    kept; the result is marked.
+
+    Parameters
+    ----------
+    conditions : Conditions
+    peak_time, filling_time : float
+        The case's result. [s]
+    """
+    if peak_time <= 1e-9 * filling_time:
+        return "extrapolated: peak at snatch"
+    limit = (
+        EXTRAPOLATED_FILLING_DISTANCE
+        * conditions.nominal_diameter
+        / (conditions.snatch_velocity)
+    )
+    if filling_time > limit:
+        return (
+            f"extrapolated: t_f = {filling_time:.3g} s beyond "
+            f"{EXTRAPOLATED_FILLING_DISTANCE:g} D0/v_s ({limit:.3g} s)"
+        )
+    return None
+
+
 @dataclass
 class BatchResult:
     """Summaries (and optionally histories) of many cases solved together.
@@ -113,9 +155,14 @@ class BatchResult:
         Columns of :data:`HISTORY_COLUMNS` at the solver's nodes, each of shape
         ``(n, K)``; T_0 and T = 1 appear twice (one-sided values), NaN pads.
     failures : dict of int to str
-        Case index -> why its integration failed.
+        Case index -> why its integration failed (or why its result is not finite
+        and positive).
     options : ModelOptions
     info : dict
+    extrapolated : dict of int to str
+        Case index -> why its result lies outside the model's range
+        (``extrapolated: peak at snatch``, ``extrapolated: t_f = ... beyond 40
+        D0/v_s``); the result stands, marked.
     """
 
     max_force: np.ndarray
@@ -128,6 +175,13 @@ class BatchResult:
     failures: dict[int, str]
     options: ModelOptions
     info: dict = field(default_factory=dict)
+    extrapolated: dict[int, str] = field(default_factory=dict)
+
+    def status(self, i: int) -> str:
+        """``"ok"``, ``"failed: ..."`` or ``"extrapolated: ..."`` for case ``i``."""
+        if i in self.failures:
+            return f"failed: {self.failures[i]}"
+        return self.extrapolated.get(i, "ok")
 
     def __len__(self) -> int:
         return self.max_force.size

@@ -1044,15 +1044,22 @@ def read_manifest(path) -> list[dict]:
     from parashock.io.csvtext import read_text
 
     path = Path(path)
-    rows = list(csv.DictReader(read_text(path).splitlines()))
-    if not rows or "log" not in rows[0] and "force" not in rows[0]:
+    lines = read_text(path).splitlines()
+    try:
+        rows = list(csv.DictReader(lines))
+    except csv.Error as exc:
+        raise FileFormatError(
+            f"expected a CSV table, found: {exc}", source=str(path)
+        ) from None
+    header = list(rows[0]) if rows else []
+    if not rows or None in header or ("log" not in header and "force" not in header):
         raise FileFormatError(
             "expected a CSV with a 'log' column (and 'film', 'conditions'), found "
-            + (", ".join(rows[0]) if rows else "no rows"),
+            + (", ".join(f"'{c}'" for c in header if c is not None) if rows else "no rows"),
             source=str(path),
         )
     known = {"log", "force", "film", "conditions", "test_id", *MANIFEST_OPTIONS}
-    unknown = [c for c in rows[0] if c and c not in known]
+    unknown = [c for c in header if c and c not in known]
     if unknown:
         raise FileFormatError(
             f"expected columns among {', '.join(sorted(known))}, found "
@@ -1062,6 +1069,13 @@ def read_manifest(path) -> list[dict]:
         )
     out = []
     for number, row in enumerate(rows, start=2):
+        if None in row:
+            raise FileFormatError(
+                f"expected at most {len(header)} cells (the header's), found "
+                f"{len(header) + len(row[None])}",
+                source=str(path),
+                line=number,
+            )
         cells = {k: v.strip() for k, v in row.items() if k and v and v.strip()}
         entry = {"line": number}
         for key in ("log", "force", "film", "conditions"):
@@ -1077,7 +1091,22 @@ def read_manifest(path) -> list[dict]:
         if "tare" in cells:
             cells["tare"] = cells["tare"].lower() in ("1", "true", "yes")
         if "frame_zero" in cells:
-            cells["frame_zero"] = float(cells["frame_zero"])
+            try:
+                cells["frame_zero"] = float(cells["frame_zero"])
+            except ValueError:
+                raise FileFormatError(
+                    f"expected a frame number, found '{cells['frame_zero']}'",
+                    source=str(path),
+                    line=number,
+                    field="frame_zero",
+                ) from None
+            if not math.isfinite(cells["frame_zero"]):
+                raise FileFormatError(
+                    f"expected a finite frame number, found '{cells['frame_zero']}'",
+                    source=str(path),
+                    line=number,
+                    field="frame_zero",
+                )
         if "test_id" in cells:
             entry["fields"] = {"test_id": cells.pop("test_id")}
         entry.update(cells)

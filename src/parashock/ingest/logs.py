@@ -26,12 +26,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from parashock.exceptions import FileFormatError, MissingFieldError, TableError
+from parashock.exceptions import FileFormatError, InputError, MissingFieldError, TableError
 
 __all__ = ["RawColumn", "RawTable", "read_log", "SNIFF_LINES"]
 
 SNIFF_LINES = 400
 """Lines of a text log read to find its delimiter, header and first data row."""
+
+MAX_LINE_LENGTH = 65536
+"""The longest line a text log may have (a logger's row is some hundred characters):
+a longer one is a damaged file, refused before any parsing. [characters]"""
 
 _DELIMITERS = {"\t": "tab", ";": "semicolon", ",": "comma", " ": "white space"}
 _NUMBER = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
@@ -129,7 +133,7 @@ class RawTable:
             ]
         if len(matches) == 1:
             return matches[0]
-        if name.isdigit() and 1 <= int(name) <= len(self.columns):
+        if name.isdigit() and len(name) < 9 and 1 <= int(name) <= len(self.columns):
             return list(self.columns.values())[int(name) - 1]
         raise MissingFieldError(
             f"expected a column '{name}' ({option}), found columns {self.names()}",
@@ -197,9 +201,13 @@ def read_log(path, *, sheet: str | None = None) -> RawTable:
         With the file, and the line or column at fault.
     """
     path = Path(path)
-    if not path.is_file():
+    try:
+        found, is_file = path.exists(), path.is_file()
+    except OSError as exc:  # a name too long, say
+        raise FileFormatError(f"cannot read ({exc.strerror})", source=str(path)) from None
+    if not is_file:
         raise FileFormatError(
-            "file not found" if not path.exists() else "expected a file, found a folder",
+            "file not found" if not found else "expected a file, found a folder",
             source=str(path),
         )
     suffix = path.suffix.lower()
@@ -375,9 +383,19 @@ def _missing(value) -> bool:
 
 
 def _read_text(path: Path) -> RawTable:
+    from parashock.io.csvtext import read_bytes
+
     source = str(path)
-    text = _decode(path.read_bytes(), source)
+    text = _decode(read_bytes(path), source)
     lines = text.splitlines()
+    long = next((k for k, line in enumerate(lines) if len(line) > MAX_LINE_LENGTH), None)
+    if long is not None:
+        raise TableError(
+            f"expected lines of at most {MAX_LINE_LENGTH} characters, found one of "
+            f"{len(lines[long])}",
+            source=source,
+            line=long + 1,
+        )
     head = lines[:SNIFF_LINES]
     delimiter, decimal = _sniff(head, source)
     header, units, first = _layout(head, delimiter, decimal, source)
@@ -505,13 +523,41 @@ def _read_tdms(path: Path) -> RawTable:
 
     source = str(path)
     try:
-        tdms = TdmsFile.read(path)
+        with _quiet_nptdms():
+            return _tdms_table(TdmsFile.read(path), source)
+    except InputError:
+        raise
     except Exception as exc:  # npTDMS raises ValueError, KeyError... on a broken file
         raise FileFormatError(
             "expected an NI TDMS file, found one it cannot read "
             f"({exc.__class__.__name__})",
             source=source,
         ) from None
+
+
+def _quiet_nptdms():
+    """The npTDMS log silenced while it reads.
+
+    It logs its complaints about a damaged file to stderr; the one named error here
+    says it instead.
+    """
+    import contextlib
+    import logging
+
+    @contextlib.contextmanager
+    def quiet():
+        logger = logging.getLogger("nptdms")
+        disabled = logger.disabled
+        logger.disabled = True
+        try:
+            yield
+        finally:
+            logger.disabled = disabled
+
+    return quiet()
+
+
+def _tdms_table(tdms, source: str) -> RawTable:
     columns: dict[str, RawColumn] = {}
     time = None
     length = None

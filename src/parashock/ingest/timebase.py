@@ -309,7 +309,17 @@ def read_clock(
     seconds, index = _find(table, _SECOND_NAMES), _find(table, _INDEX_NAMES)
     if seconds is not None and index is not None:
         return _epoch(_seconds_and_index(table, seconds, index, rate), table)
-    names = [n for n in _clock_candidates(table) if _timelike(table, table.columns[n])]
+    named = _clock_candidates(table)
+    names = [n for n in named if _timelike(table, table.columns[n])]
+    if named and not names and rate is None:
+        column = table.columns[named[0]]
+        raise UnitError(
+            f"expected the clock's unit to be one of time (s, ms...), found "
+            f"'{column.unit}' (from the {column.unit_source}); give --time-column, "
+            "or --sample-rate for a log without a clock",
+            source=table.source,
+            field=column.name,
+        )
     if not names:
         if rate is None:
             raise MissingFieldError(

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from parashock.atmosphere import air_density
 from parashock.conditions import Conditions
 from parashock.exceptions import (
@@ -29,6 +31,7 @@ __all__ = [
     "REQUIRED_FIELDS",
     "conditions_from_fields",
     "read_quantity",
+    "HARD_LIMITS",
 ]
 
 #: Header keys holding a quantity, with the kind of quantity each must be.
@@ -48,6 +51,26 @@ QUANTITY_FIELDS: dict[str, str] = {
     "drag_coefficient": "dimensionless",
     "max_force": "force",
     "peak_time": "time",
+}
+
+#: Hard limits of the quantities, in SI: beyond them a value is no physical case of
+#: this model (its products overflow, its integrations never end), and reading it is
+#: a named error, not a warning. The plausible ranges (:data:`PLAUSIBLE`) lie well
+#: inside. (low, high, as documented)
+HARD_LIMITS: dict[str, tuple[float, float, str]] = {
+    "nominal_diameter": (1e-3, 1e3, "1 mm to 1 km"),
+    "suspended_weight": (1e-4, 1e9, "1e-4 N to 1e9 N"),
+    "suspended_mass": (1e-5, 1e8, "1e-5 kg to 1e8 kg"),
+    "snatch_velocity": (0.1, 3e3, "0.1 m/s to 3 km/s"),
+    "air_density": (1e-6, 1e2, "1e-6 to 100 kg/m^3"),
+    "filling_time": (1e-4, 1e4, "0.1 ms to 1e4 s"),
+    "suspension_line_length": (1e-3, 1e4, "1 mm to 10 km"),
+    "parachute_weight": (0.0, 1e9, "at most 1e9 N"),
+    "parachute_mass": (0.0, 1e8, "at most 1e8 kg"),
+    "load_drag_area": (0.0, 1e6, "at most 1e6 m^2"),
+    "drag_coefficient": (1e-3, 10.0, "0.001 to 10"),
+    "max_force": (1e-6, 1e12, "1e-6 N to 1e12 N"),
+    "peak_time": (0.0, 1e5, "at most 1e5 s"),
 }
 
 FULL_OPEN_AREA_FIELD = "full_open_area"
@@ -121,7 +144,15 @@ def read_quantity(
     line = None if lines is None else lines.get(key)
     kind = QUANTITY_FIELDS[key]
     number, unit = parse_number_and_unit(text, kind, field=key, source=source, line=line)
-    value = float(to_si(number, unit, kind))
+    with np.errstate(all="ignore"):
+        value = float(to_si(number, unit, kind))
+    if not math.isfinite(value):
+        raise ValueRangeError(
+            f"expected a finite value, found '{text.strip()}' (not finite in SI)",
+            field=key,
+            source=source,
+            line=line,
+        )
     if key in _POSITIVE and not value > 0:
         raise ValueRangeError(
             f"expected a positive value, found '{text.strip()}'",
@@ -136,6 +167,16 @@ def read_quantity(
             source=source,
             line=line,
         )
+    if key in HARD_LIMITS:
+        low, high, stated = HARD_LIMITS[key]
+        if not low <= value <= high and not (value == 0 and low == 0):
+            raise ValueRangeError(
+                f"expected {stated} (beyond, no physical case of the model), found "
+                f"'{text.strip()}'",
+                field=key,
+                source=source,
+                line=line,
+            )
     return value
 
 

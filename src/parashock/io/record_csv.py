@@ -449,8 +449,32 @@ def _record(header, header_lines, table, units, labels, source, table_line):
     record = TestRecord.from_parts(
         header, table, units, labels, source=source, lines=header_lines
     )
+    _check_finite_si(record, labels, table_line, source)
     _warn_implausible_span(record, table_line)
     return record
+
+
+def _check_finite_si(record: TestRecord, labels, table_line: int, source) -> None:
+    """Every sample finite in SI.
+
+    A finite number written in its unit can overflow (``1e308 lbf``), and the model
+    would carry the infinity along.
+    """
+    with np.errstate(all="ignore"):
+        data = record.data
+    for name in data.columns:
+        values = data[name].to_numpy(dtype=float)
+        bad = np.flatnonzero(np.isinf(values))
+        if bad.size:
+            k = int(bad[0])
+            column = name if name in record.table else "projected_diameter"
+            raise ValueRangeError(
+                f"expected a finite value, found {float(record.table[column].iloc[k])!r} "
+                f"{record.units.get(column, '')} (not finite in SI)",
+                source=source,
+                line=table_line + 1 + k,
+                field=labels.get(column, column),
+            )
 
 
 def parse_record(buffer, source: str | None = None) -> TestRecord:
