@@ -37,7 +37,8 @@ AXES_IMU = "ax,ay,az"
 
 
 def _record(name):
-    return ps.read_record(find_dataset("usaf-synthetic") / f"{name}.csv")
+    folder = "usaf-realistic" if name.endswith(("RA", "RB")) else "usaf-synthetic"
+    return ps.read_record(find_dataset(folder) / f"{name}.csv")
 
 
 @pytest.fixture(scope="module")
@@ -187,8 +188,10 @@ def test_two_openings_are_listed_chosen_and_all_imported(imu, tmp_path, capsys):
     base = ["import", "--force", str(log), "--conditions", str(sheet),
             "--acceleration-column", AXES_IMU]  # fmt: skip
     assert main([*base, "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "time zero (log clock)" in err and "--event N" in err.splitlines()[-1]
+    captured = capsys.readouterr()
+    assert "time zero (log clock)" in captured.out  # the table, on stdout
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "--event N" in err[0]
     assert not out.exists()
     assert main([*base, "--list-events"]) == 0
     assert "12:46:24.280" in capsys.readouterr().out
@@ -280,20 +283,24 @@ def test_specific_force_does_not_depend_on_the_trajectory_angle(box, records, tm
 
 def test_tare_of_an_accelerometer_comes_from_a_free_fall_only(records, tmp_path):
     bias = (0.03, -0.02, 0.05)  # zero-g offsets [g]
-    flight = simulate_flight(records[1], seed=8, fall_drag=0.0, bias=bias)
+    flight = simulate_flight(records[1], seed=8, bias=bias)
     log = write_serial_imu(flight, tmp_path / "biased.txt")
     sheet = _sheet(tmp_path, records[1])
     tared = import_test(
         log, conditions=sheet, acceleration_column=AXES_IMU, tare=True, details=True
     )
-    offsets = [
-        float(x) for x in re.findall(r"([-+]\d\.\d+) g", tared.record.header["tare"])
-    ]
-    assert len(offsets) >= 3
-    offsets = offsets[:3]
-    # the mean of 250 samples with sigma 0.004 g: within 5 sigma / sqrt(250) = 1.3e-3 g
-    np.testing.assert_allclose(offsets, bias, atol=1.3e-3)
+    found = re.findall(r"([-+]\d\.\d+) g", tared.record.header["tare"])
+    offsets = [float(x) for x in found[:3]]
+    # the first 0.3 s of the fall from rest: 150 samples of sigma 0.004 g (5 sigma /
+    # sqrt(150) = 1.6e-3 g) and the load's drag there, (g t / v_t)^2 averaged, 1e-3 g
+    np.testing.assert_allclose(offsets, bias, atol=2.6e-3)
     _check_against_truth(tared, flight)
+    # without --tare the bias shows: the force is off by up to |bias| m_l g
+    plain = import_test(log, conditions=sheet, acceleration_column=AXES_IMU, details=True)
+    weight = records[1].conditions.suspended_mass * STANDARD_GRAVITY
+    t_true, f_true = flight.truth_force(0)
+    f = plain.record.force_trace()[1]
+    assert np.max(np.abs(f - f_true[: f.size])) > 0.02 * weight
     # hanging still under the carrier and then the opening, no free fall: refused
     hanging = simulate_flight(records[1], seed=9, free_fall=0.0)
     log = write_serial_imu(hanging, tmp_path / "hanging.txt")
@@ -315,7 +322,6 @@ def test_force_words_inside_a_column_name(tmp_path):
     record = import_test(log, conditions=sheet)
     assert record.force_trace()[1][0] == pytest.approx(10 * 4.4482216152605)
     two = tmp_path / "two.csv"
-    two.write_text("t [s],Riser load [lbf],Zugkraft [lbf]\n" + rows.replace(",", ",1,", 0))
     two.write_text(
         "t [s],Riser load [lbf],Zugkraft [lbf]\n"
         + "\n".join(f"{r},{r.split(',')[1]}" for r in rows.splitlines())
@@ -334,7 +340,10 @@ def test_scan_log_lists_what_the_table_prints(box):
     text = scanned.table_text()
     assert "12.012 s (2020-12-21 14:34:06.012 UTC)" in text
     e = scanned.events[0]
-    assert e.peak_factor == pytest.approx(e.peak / scanned.weight)
+    flight = box[0]
+    # the peak of the noiseless truth over the event, to the sensor's noise
+    t, f = flight.truth_force(0)
+    assert e.peak == pytest.approx(float(np.max(f[t <= e.duration])), rel=0.01)
 
 
 def test_a_ten_minute_log_with_a_two_second_fall(records):
@@ -422,3 +431,319 @@ def test_a_manifest_row_names_its_event(imu, tmp_path):
         records, failures = ps.import_campaign(manifest)
     assert not failures and records[0].test_id == "028ft-439lb-225fps-A"
     assert records[0].header["event"].startswith("1 of 2")
+
+
+# ------------------------------------------------ hand-written fixtures, per dialect
+
+RAW = Path(__file__).parent / "data" / "raw"
+
+
+@pytest.mark.parametrize(
+    ("name", "axes", "clock"),
+    [
+        # Latin-1, CRLF, a units row with a logger's own units, epoch + counter
+        ("sensor_box.csv", "AccX,AccY,AccZ", "'Time' + 'Fraction' at 100 samples/s"),
+        # a preamble, a PC clock repeating its stamps, the chip's clock, ax(g)...
+        ("serial_imu.txt", "ax,ay,az", "'ChipTime'"),
+    ],
+)
+def test_dialect_fixtures_give_the_expected_record(name, axes, clock):
+    # the numbers of tests/data/raw/expected.csv as specific force on its 10 lbf
+    # load: |f| = F / (10 lbf) g on two axes (0.6 and -0.8 of it)
+    expected = ps.read_record(RAW / "expected.csv")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = import_test(
+            RAW / name, conditions=RAW / "fixture.toml", acceleration_column=axes,
+            details=True,
+        )  # fmt: skip
+    if name == "sensor_box.csv":
+        assert any("'Pressure' [mPA]" in str(w.message) for w in caught)
+    assert result.log.clock.name == clock
+    t, f = result.record.force_trace()
+    t_exp, f_exp = expected.force_trace()
+    np.testing.assert_allclose(t, t_exp, rtol=0, atol=1e-9)
+    # 4 decimals of g times 10 lbf, and 0.6^2 + 0.8^2 = 1 to rounding: 1e-9 lbf
+    np.testing.assert_allclose(f, f_exp, rtol=0, atol=1e-9 * 4.4482216152605)
+    assert result.pre_trigger_rows == 5
+    for key, value in expected.header.items():
+        assert result.record.header[key] == value, key
+
+
+def test_a_header_whose_last_name_is_a_unit_is_no_units_row(tmp_path):
+    log = tmp_path / "t.csv"
+    rows = "\n".join(f"{0.01 * k:.2f},{f},1" for k, f in enumerate(F_FIXTURE))
+    log.write_text(f"Logger: ACME 3000\ntime [s],force [lbf],T\n{rows}\n")
+    table = ps.read_log(log)
+    assert list(table.columns) == ["time", "force", "T"]
+    assert table.preamble == {"Logger": "ACME 3000"}
+
+
+F_FIXTURE = [0, 0, 0, 0, 5, 10, 8, 4, 6, 12, 20, 15]
+
+
+# ------------------------------------------------------------ harder flights
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "064ft-2200lb-150fps-A",  # a long dip after the snatch
+        "100ft-3500lb-170fps-A",  # t_f 6 s
+        "028ft-300lb-150fps-RA",  # a snatch of 0.48 W, below the low level
+    ],
+)
+def test_large_canopies_and_small_snatches(name, tmp_path):
+    record = _record(name)
+    flight = simulate_flight([record, record], seed=13, descent=40.0)
+    log = write_serial_imu(flight, tmp_path / "drop.txt")
+    sheet = _sheet(tmp_path, record)
+    results = import_events(log, sheet, acceleration_column=AXES_IMU)
+    assert len(results) == 2
+    for k, result in enumerate(results):
+        _check_against_truth(result, flight, k)
+
+
+def test_without_a_filling_time_the_crop_still_holds_the_opening(records, tmp_path):
+    flight = simulate_flight(records[0], seed=14, descent=30.0)
+    log = write_serial_imu(flight, tmp_path / "drop.txt")
+    header = {k: v for k, v in records[0].header.items() if k != "filling_time"}
+    sheet = tmp_path / "no-tf.toml"
+    sheet.write_text(
+        "".join(
+            f'{k} = "{v}"\n' for k, v in {**header, "trajectory_angle": "0 deg"}.items()
+        )
+    )
+    result = import_test(log, conditions=sheet, acceleration_column=AXES_IMU, details=True)
+    assert any("force-only" in n for n in result.notices)
+    assert result.event.filling_time_source == "signal"
+    t = result.record.force_trace()[0]
+    assert t[-1] >= 3 * records[0].conditions.filling_time  # the true t_f: 0.97 s
+    assert flight.snatch[0] + t[-1] < flight.landing - 1.0
+    assert abs(result.time_zero - flight.snatch[0]) <= 0.5 / flight.rate
+
+
+def test_a_waking_sensor_and_a_dropout_on_the_ground_are_no_openings(records, tmp_path):
+    flight = simulate_flight(records[0], seed=15)
+    f = flight.specific_force.copy()
+    f[0] = 0.0  # the first row before the sensor is up
+    ground = (flight.time > 1.0) & (flight.time < 1.3)
+    f[ground] = 0.0  # 0.3 s of a dropout, then handling on the ground
+    flight.specific_force = f
+    log = write_serial_imu(flight, tmp_path / "glitches.txt")
+    result = import_test(
+        log, conditions=_sheet(tmp_path, records[0]), acceleration_column=AXES_IMU,
+        details=True,
+    )  # fmt: skip
+    assert len(result.log.events) == 1
+    _check_against_truth(result, flight)
+
+
+def test_a_longer_free_fall(records, tmp_path):
+    # 3.5 s from rest at 55 m/s terminal speed: the load's drag reads 0.36 g at line
+    # stretch, still below the low level (half the weight)
+    flight = simulate_flight(records[0], seed=16, free_fall=3.5)
+    log = write_serial_imu(flight, tmp_path / "long-fall.txt")
+    result = import_test(
+        log, conditions=_sheet(tmp_path, records[0]), acceleration_column=AXES_IMU,
+        details=True,
+    )  # fmt: skip
+    _check_against_truth(result, flight)
+
+
+def test_the_shipped_whole_flight_logs_against_their_truth():
+    import json
+
+    folder = find_dataset("whole-flight")
+    truth = json.loads((folder / "truth.json").read_text())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        box = scan_log(folder / "sensor-box.csv", folder / "drop.toml",
+                       acceleration_column=AXES_BOX)  # fmt: skip
+        imu = scan_log(folder / "serial-imu.txt", folder / "drop.toml",
+                       acceleration_column=AXES_IMU)  # fmt: skip
+    for scanned, name in ((box, "sensor-box.csv"), (imu, "serial-imu.txt")):
+        found = [e.time_zero for e in scanned.events]
+        np.testing.assert_allclose(found, truth[name]["snatch [s]"], atol=1e-3)
+        assert all(e.end_time < truth[name]["landing [s]"] for e in scanned.events)
+
+
+def test_time_zero_keep_on_an_epoch_clock(box):
+    _, log, sheet = box
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        kept = import_test(
+            log, conditions=sheet, acceleration_column=AXES_BOX, time_zero="keep"
+        )
+    t = kept.force_trace()[0]
+    # relative to the log's first sample (never 1.6e9 s), the crop's start onwards
+    assert 11.0 < t[0] < 12.0 and t[-1] < 20.0
+    assert "2020-12-21 14:33:54.000 UTC" in kept.header["time_zero"]
+    assert "Unix time" in kept.header["clock"]
+
+
+def test_load_drag_on_a_vertical_drop_against_an_independent_integration(records, tmp_path):
+    # the riser force F of the record on a vertical drop, the load's drag added as an
+    # accelerometer feels it: |f| = (F + 1/2 rho v^2 S) / m with dv/dt = g - |f|,
+    # integrated here by explicit Euler on a grid 20 times finer than the log's
+    record = records[1]
+    c = record.conditions
+    s_load = 0.6  # [m^2]
+    rate, fine = 500.0, 20
+    t_rec, f_rec = record.force_trace()
+    t = np.arange(0.0, t_rec[-1], 1.0 / (rate * fine))
+    force = np.maximum(np.interp(t, t_rec, f_rec), 0.0)
+    v = np.empty_like(t)
+    reading = np.empty_like(t)
+    v[0] = c.snatch_velocity
+    for k in range(t.size):
+        reading[k] = (
+            force[k] + 0.5 * c.air_density * v[k] ** 2 * s_load
+        ) / c.suspended_mass
+        if k + 1 < t.size:
+            v[k + 1] = v[k] + (t[1] - t[0]) * (STANDARD_GRAVITY - reading[k])
+    pre = np.zeros(int(0.5 * rate))  # a free fall of 0.5 s before line stretch
+    g_axis = np.r_[pre, reading[::fine] / STANDARD_GRAVITY]
+    time = np.arange(g_axis.size) / rate
+    log = tmp_path / "drag.csv"
+    log.write_text(
+        "t [s],ax(g)\n"
+        + "\n".join(f"{a:.4f},{b:.9f}" for a, b in zip(time, g_axis, strict=True))
+        + "\n"
+    )
+    sheet = _sheet(tmp_path, record, load_drag_area=f"{s_load} m^2")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        result = import_test(log, conditions=sheet, acceleration_column="ax", details=True)
+    t_imp, f_imp = result.record.force_trace()
+    truth = force[::fine][: t_imp.size]
+    weight = c.suspended_mass * STANDARD_GRAVITY
+    # Euler against the importer's trapezoids at the log's rate: the speeds differ by
+    # O(dt) of the deceleration, the drag by 2 q dv/v: within 0.5 % of the weight
+    drag = 0.5 * c.air_density * c.snatch_velocity**2 * s_load
+    assert drag > 0.3 * weight  # the drag matters here
+    np.testing.assert_allclose(f_imp, truth, rtol=0, atol=5e-3 * weight)
+    # read as a dv/dt (the old importer's reading) on this vertical path, the same
+    # file gives m_l g more at every sample (without the drag term, exactly)
+    plain = _sheet(tmp_path, record)
+    specific = import_test(log, conditions=plain, acceleration_column="ax")
+    kinematic = import_test(
+        log, conditions=plain, acceleration_column="-ax", acceleration_kind="kinematic"
+    )
+    difference = kinematic.force_trace()[1] - specific.force_trace()[1]
+    np.testing.assert_allclose(difference, weight, rtol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.DataWarning")
+def test_the_command_line_options_of_a_whole_flight(box, tmp_path, capsys):
+    flight, log, sheet = box
+    base = ["import", "--force", str(log), "--conditions", str(sheet),
+            "--acceleration-column", AXES_BOX]  # fmt: skip
+    out = tmp_path / "r.csv"
+    figure = tmp_path / "r.png"
+    argv = [*base, "--window", "11", "20", "--duration", "2 s", "--plot", str(figure)]
+    assert main([*argv, "--out", str(out)]) == 0
+    record = ps.read_record(out)
+    assert record.force_trace()[0][-1] == pytest.approx(2.0, abs=2.0 / flight.rate)
+    assert figure.read_bytes()[:4] == b"\x89PNG"
+    capsys.readouterr()
+    # a counter named by option, the kinematic kind: both reach the record
+    out2 = tmp_path / "k.csv"
+    assert main([*base, "--counter-column", "Fraction", "--time-column", "Time",
+                 "--acceleration-kind", "kinematic", "--out", str(out2)]) == 0  # fmt: skip
+    assert "dv/dt" in ps.read_record(out2).header["notes"]
+
+
+# ------------------------------------------------- what the fuzzing of import found
+
+
+@pytest.mark.filterwarnings("ignore::parashock.exceptions.DataWarning")
+@pytest.mark.parametrize(
+    ("extra", "word"),
+    [
+        (["--plot", "{tmp}/F"], "--plot"),  # no suffix: the format is unknown
+        (["--plot", "{tmp}/F.csv"], "--plot"),
+        (["--line-stretch-level", "nan"], "--line-stretch-level"),
+        (["--line-stretch-level", "-1"], "--line-stretch-level"),
+        (["--line-stretch-level", "inf"], "--line-stretch-level"),
+        (["--duration", "0.001 s"], "--duration"),  # shorter than two samples
+        (["--duration", "1e400 s"], "--duration"),
+    ],
+)
+def test_bad_options_of_a_whole_flight_are_one_line(box, tmp_path, capsys, extra, word):
+    _, log, sheet = box
+    out = tmp_path / "r.csv"
+    argv = ["import", "--force", str(log), "--conditions", str(sheet),
+            "--acceleration-column", AXES_BOX, "--out", str(out)]  # fmt: skip
+    argv += [a.replace("{tmp}", str(tmp_path)) for a in extra]
+    assert main(argv) == 2
+    err = [x for x in capsys.readouterr().err.splitlines() if ": warning:" not in x]
+    assert len(err) == 1 and word in err[0] and "Traceback" not in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("rate", ["1e400 Hz", "5e-324", "1e-300 Hz", "1e308 kHz"])
+def test_a_sample_rate_beyond_any_logger_is_refused(rate, tmp_path):
+    log = tmp_path / "no-clock.csv"
+    log.write_text("force [lbf]\n" + "\n".join(str(f) for f in F_FIXTURE) + "\n")
+    with pytest.raises(exc.OptionsError, match="--sample-rate: expected a rate from"):
+        import_test(log, conditions=RAW / "fixture.toml", sample_rate=rate)
+
+
+def test_readings_beyond_any_accelerometer_are_refused(tmp_path):
+    log = tmp_path / "wild.csv"
+    rows = [f"{0.01 * k:.2f},{f / 10}" for k, f in enumerate(F_FIXTURE)]
+    rows[7] = "0.07,1e300"
+    log.write_text("t [s],ax(g)\n" + "\n".join(rows) + "\n")
+    with pytest.raises(exc.ValueRangeError, match="within") as info:
+        import_test(log, conditions=RAW / "fixture.toml", acceleration_column="ax")
+    assert info.value.line == 9 and info.value.field == "ax"
+
+
+def test_a_short_duration_invents_no_second_opening(box):
+    flight, log, sheet = box
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        scanned = scan_log(log, sheet, acceleration_column=AXES_BOX, duration="0.05 s")
+    assert len(scanned.events) == 1
+    assert scanned.events[0].duration == pytest.approx(0.05, abs=1.0 / flight.rate)
+
+
+def test_a_long_test_id_makes_a_file_name_within_limits(imu, tmp_path):
+    _, log, _ = imu
+    sheet = _sheet(tmp_path, _record("028ft-439lb-225fps-A"), test_id="x" * 300)
+    folder = tmp_path / "events"
+    argv = ["import", "--force", str(log), "--conditions", str(sheet),
+            "--acceleration-column", AXES_IMU, "--event", "all",
+            "--out", str(folder)]  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        assert main(argv) == 0
+    names = sorted(p.name for p in folder.iterdir())
+    assert len(names) == 2 and all(len(n) <= 124 for n in names)
+    assert ps.read_record(folder / names[0]).test_id == "x" * 300 + "-1"
+
+
+def test_options_of_the_wrong_type_are_the_package_s_errors(box):
+    _, log, sheet = box
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        # (a column by its 1-based number is fine: time_column=1 is 'Time')
+        for options in ({"counter_column": 0}, {"time_column": 99},
+                        {"line_stretch_level": "abc"}, {"event": 1.7},
+                        {"event": True}, {"event": "all"}):  # fmt: skip
+            with pytest.raises(exc.InputError):
+                import_test(log, conditions=sheet, acceleration_column=AXES_BOX, **options)
+
+
+def test_a_bad_clock_cell_deep_in_a_log_is_named(tmp_path):
+    lines = [
+        f"12:46:{12 + k // 1000:02d}.{k % 1000:03d},{F_FIXTURE[k % 12]}"
+        for k in range(3000)
+    ]
+    lines[2500] = "12:46:14.5x0,0"
+    log = tmp_path / "clock.csv"
+    log.write_text("Clock,Force [lbf]\n" + "\n".join(lines) + "\n")
+    with pytest.raises(exc.TableError, match="12:46:14.5x0") as info:
+        import_test(log, conditions=RAW / "fixture.toml")
+    assert info.value.line == 2502

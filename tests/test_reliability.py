@@ -104,10 +104,10 @@ def test_predict_names_the_field_when_the_canopy_model_cannot_hold_it(capsys):
 @pytest.mark.parametrize(
     ("key", "value", "expected"),
     [
-        ("nominal_diameter", "1e-300 ft", "1 mm to 1 km"),
-        ("snatch_velocity", "1e-320 ft/s", "0.1 m/s to 3 km/s"),
+        ("nominal_diameter", "1e-300 ft", "10 um to 100 km"),
+        ("snatch_velocity", "1e-320 ft/s", "1e-5 m/s to 100 km/s"),
         ("suspended_weight", "1e308 lbf", "not finite in SI"),
-        ("filling_time", "1e9 s", "0.1 ms to 1e4 s"),
+        ("filling_time", "1e9 s", "0.1 us to 1e6 s"),
     ],
 )
 def test_physical_limits_are_errors_at_reading(key, value, expected):

@@ -458,6 +458,8 @@ def _run_import(args) -> int:
         return 0
     if not args.force:
         raise UsageError("expected --force LOG (or --manifest TESTS.csv)")
+    if args.plot:
+        _figure_path(args.plot)
     if args.list_events:
         return _list_events(args, options, fields)
     out = _required_out(args)
@@ -481,12 +483,12 @@ def _run_import(args) -> int:
             event=args.event, **options,
         )  # fmt: skip
     except EventChoiceError as exc:
-        print(exc.table, file=sys.stderr)
+        print(exc.table)  # the table on stdout; the one line of the error on stderr
         raise
     text = format_record(result.record)
     writers = {out: lambda tmp: tmp.write_text(text, encoding="utf-8")}
     if args.plot:
-        writers[Path(args.plot)] = _log_figure(result.log, [result.event])
+        writers[Path(args.plot)] = _log_figure(result.log, [result.event], Path(args.plot))
     commit_outputs(writers)
     for notice in result.notices:
         print(notice)
@@ -513,16 +515,32 @@ def _required_out(args) -> Path:
     return Path(args.out)
 
 
-def _log_figure(log, events):
+_FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def _figure_path(text) -> Path:
+    """A figure's path, its format from its suffix (PNG, SVG or PDF)."""
+    path = Path(text)
+    if path.suffix.lower() not in _FIGURE_SUFFIXES:
+        raise UsageError(
+            f"option --plot: expected a figure FIG.png, .svg or .pdf, found '{text}'"
+        )
+    return path
+
+
+def _log_figure(log, events, path: Path):
     """A writer of the whole-log figure, for commit_outputs."""
+    form = path.suffix.lower().lstrip(".")
 
     def write(tmp: Path) -> None:
         from parashock.plots._common import plt
         from parashock.plots.log_plots import plot_log
 
         fig = plot_log(log, highlight=[e.number for e in events if e is not None])
-        fig.savefig(tmp, format=tmp.suffix.lstrip(".") or "png", dpi=120)
-        plt.close(fig)
+        try:
+            fig.savefig(tmp, format=form, dpi=120)
+        finally:
+            plt.close(fig)
 
     return write
 
@@ -541,9 +559,9 @@ def _list_events(args, options, fields) -> int:
         )
     log = scan_log(args.force, args.conditions, fields=fields, **_scan_options(options))
     if not log.events:
-        from parashock.ingest.importer import _no_opening
+        from parashock.ingest.importer import no_opening_error
 
-        raise _no_opening(log)
+        raise no_opening_error(log)
     print(log.table_text())
     print(
         f"{_count(len(log.events), 'opening')} in {args.force} (clock {log.clock.name}); "
@@ -552,7 +570,7 @@ def _list_events(args, options, fields) -> int:
     if args.plot:
         from parashock.io.atomic import commit_outputs
 
-        commit_outputs({Path(args.plot): _log_figure(log, [])})
+        commit_outputs({Path(args.plot): _log_figure(log, [], Path(args.plot))})
     return 0
 
 
@@ -579,7 +597,9 @@ def _import_all(args, options, fields, out: Path) -> int:
     check_not_input([out, *(out / n for n in names)], inputs)
     files = {}
     if args.plot:
-        files[Path(args.plot)] = _log_figure(results[0].log, [r.event for r in results])
+        files[Path(args.plot)] = _log_figure(
+            results[0].log, [r.event for r in results], Path(args.plot)
+        )
     texts = {name: format_record(r) for name, r in names.items()}
     folder = {
         name: (lambda path, text=text: path.write_text(text, encoding="utf-8"))
@@ -1696,13 +1716,11 @@ def main(argv: list[str] | None = None) -> int:
     from parashock.exceptions import ParashockWarning, PlausibilityWarning
 
     def one_line(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, ParashockWarning):
-            text = " ".join(str(message).split())
-            print(f"{PROG} {args.command}: warning: {text}", file=sys.stderr)
-        else:  # pragma: no cover - other libraries' warnings, as Python shows them
-            default_show(message, category, filename, lineno, file, line)
+        text = " ".join(str(message).split())
+        if not issubclass(category, ParashockWarning):  # another library's, one line
+            text = f"{category.__name__} ({Path(filename).name}:{lineno}): {text}"
+        print(f"{PROG} {args.command}: warning: {text}", file=sys.stderr)
 
-    default_show = warnings.showwarning
     try:
         with warnings.catch_warnings():
             warnings.showwarning = one_line

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from parashock.exceptions import MissingFieldError, OptionsError, UnitError
-from parashock.ingest.logs import RawTable, _fold, read_log
+from parashock.ingest.logs import RawTable, fold_name, read_log
 from parashock.ingest.timebase import TIME_NAMES, _increasing, parse_rate
 from parashock.units import parse_unit, to_si
 
@@ -107,7 +107,7 @@ def read_film(path, *, frame_rate=None, frame_zero: float = 0.0) -> Film:
     Film
     """
     table = read_log(Path(path))
-    by_fold = {_fold(name): c for name, c in table.columns.items()}
+    by_fold = {fold_name(name): c for name, c in table.columns.items()}
     time = _film_time(table, by_fold, frame_rate, frame_zero)
     area = next((by_fold[n] for n in _AREA_NAMES if n in by_fold), None)
     diameters = [c for n, c in by_fold.items() if _DIAMETER.match(n)]

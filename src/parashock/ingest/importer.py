@@ -28,6 +28,7 @@ from parashock.exceptions import (
     OptionsError,
     TableError,
     UnitError,
+    ValueRangeError,
 )
 from parashock.ingest.events import (
     FREE_FALL_LEVEL,
@@ -73,12 +74,19 @@ ACCELERATION_KINDS = ("specific-force", "kinematic")
 """What an acceleration log holds: what an accelerometer reads (1 g hanging still,
 about 0 g in free fall), or a measured dv/dt along the flight path."""
 
+ACCELERATION_LIMIT = 1e5
+"""The largest acceleration a log may read: beyond, no accelerometer on a load. [g]"""
+
 TARE_FREE_FALL = 0.2
 """An accelerometer's zero-g offset comes from a free fall: the samples before line
 stretch read below this (median)... [g]"""
 
 TARE_MIN_FALL = 0.1
-"""...for at least this long. [s]"""
+"""...for at least this long... [s]"""
+
+TARE_SPAN = 0.3
+"""...over the first this long of the fall (0.3 s from rest: 2.9 m/s, a drag of 0.1 %
+of the weight for a load of 55 m/s terminal speed). [s]"""
 
 #: Units of acceleration a log may give, to m/s^2 (``g`` is standard gravity here,
 #: never the gram).
@@ -178,14 +186,17 @@ def _merge_fields(sheet, sheet_lines, options, source) -> dict[str, str]:
 def _force_column(table: RawTable, name: str | None):
     if name is not None:
         return table.column(name, "--force-column")
-    from parashock.ingest.logs import _fold
+    from parashock.ingest.logs import fold_name
 
-    found = [c for n, c in table.columns.items() if _fold(n.split("/")[-1]) in _FORCE_NAMES]
+    found = [
+        c for n, c in table.columns.items() if fold_name(n.split("/")[-1]) in _FORCE_NAMES
+    ]
     if not found:  # a force word inside a longer name: 'Riser load', 'Zugkraft'
         found = [
             c
             for n, c in table.columns.items()
-            if any(w in _fold(n.split("/")[-1]) for w in _FORCE_WORDS)
+            if any(w in fold_name(n.split("/")[-1]) for w in _FORCE_WORDS)
+            and "payload" not in fold_name(n)
         ]
     if len(found) != 1:
         which = (
@@ -234,7 +245,15 @@ def _measured_force(table, column, force_unit, force_scale) -> tuple[np.ndarray,
             source=table.source,
             field=column.name,
         )
-    unit = parse_unit(unit, "force", field=column.name, source=table.source)
+    try:
+        unit = parse_unit(unit, "force", field=column.name, source=table.source)
+    except InputError:
+        where = column.unit_source if column.unit == unit else "--force-unit"
+        raise UnitError(
+            f"expected a force unit (lbf, N, kN...), found '{unit}' (from the {where})",
+            source=table.source,
+            field=column.name,
+        ) from None
     return values, unit
 
 
@@ -269,7 +288,18 @@ def _axes(table: RawTable, spec: str, unit_option) -> tuple[list[np.ndarray], li
                 source=table.source,
                 field=column.name,
             )
-        axes.append(table.numbers(column) * ACCELERATION_UNITS[key])
+        values = table.numbers(column) * ACCELERATION_UNITS[key]
+        wild = np.abs(values) > ACCELERATION_LIMIT * STANDARD_GRAVITY
+        if wild.any():
+            k = int(np.argmax(wild))
+            raise ValueRangeError(
+                f"expected an acceleration within +-{ACCELERATION_LIMIT:g} g, found "
+                f"{table.numbers(column)[k]!r} {unit}",
+                source=table.source,
+                line=int(table.lines[k]),
+                field=column.name,
+            )
+        axes.append(values)
     return axes, columns, sign
 
 
@@ -305,12 +335,12 @@ def _riser_force(reading, kind, conditions, time=None, zero=None) -> np.ndarray:
     g_cos = STANDARD_GRAVITY * math.cos(conditions.trajectory_angle)
     if kind == "specific-force":
         force = m * reading
-        slowing = g_cos - reading
+        dv_dt = g_cos - reading
     else:
         force = m * (g_cos - reading)
-        slowing = reading
+        dv_dt = reading
     if conditions.load_drag_area and zero is not None:
-        steps = np.diff(time) * 0.5 * (slowing[1:] + slowing[:-1])
+        steps = np.diff(time) * 0.5 * (dv_dt[1:] + dv_dt[:-1])
         v = np.r_[0.0, np.cumsum(steps)]
         v = conditions.snatch_velocity + v - v[zero]
         force = force - 0.5 * conditions.air_density * v * v * conditions.load_drag_area
@@ -333,7 +363,8 @@ class ImportResult:
         Rows of the event's crop before t = 0, dropped.
     tare_offset : float or None
         Removed load-cell offset, in the record's force unit (for a specific-force
-        log: the zero-g offset, in g, of each axis in ``notices``).
+        log: None; the zero-g offset of each axis is in the record's ``tare`` header
+        key).
     filling_time_source : str
         ``"sheet"``, ``"option"``, ``"film"`` or ``"none"``.
     notices : list of str
@@ -444,18 +475,59 @@ def scan_log(
     FlightLog
     """
     _, conditions_obj = _header_and_conditions(conditions, fields, need_id=False)
-    return _scan(
-        force, conditions_obj, force_column, acceleration_column, acceleration_unit,
-        acceleration_kind, force_unit, force_scale, time_column, counter_column,
-        sample_rate, log_start, sheet, window, duration, line_stretch_level,
-    )  # fmt: skip
+    settings = {k: v for k, v in locals().items() if k in SCAN_OPTIONS}
+    return _scan(force, conditions_obj, **settings)
+
+
+SCAN_OPTIONS = (
+    "force_column",
+    "acceleration_column",
+    "acceleration_unit",
+    "acceleration_kind",
+    "force_unit",
+    "force_scale",
+    "time_column",
+    "counter_column",
+    "sample_rate",
+    "log_start",
+    "sheet",
+    "window",
+    "duration",
+    "line_stretch_level",
+)
+"""The options of :func:`scan_log`: how a log is read and its openings found."""
 
 
 def _scan(
-    path, conditions, force_column, acceleration_column, acceleration_unit,
-    acceleration_kind, force_unit, force_scale, time_column, counter_column,
-    sample_rate, log_start, sheet, window, duration, line_stretch_level,
-) -> FlightLog:  # fmt: skip
+    path,
+    conditions,
+    *,
+    force_column=None,
+    acceleration_column=None,
+    acceleration_unit=None,
+    acceleration_kind="specific-force",
+    force_unit=None,
+    force_scale=None,
+    time_column=None,
+    counter_column=None,
+    sample_rate=None,
+    log_start=None,
+    sheet=None,
+    window=None,
+    duration=None,
+    line_stretch_level=LINE_STRETCH_LEVEL,
+) -> FlightLog:
+    try:
+        line_stretch_level = float(line_stretch_level)
+    except (TypeError, ValueError):
+        raise OptionsError(
+            f"--line-stretch-level: expected a fraction, found '{line_stretch_level}'"
+        ) from None
+    if not 0 < line_stretch_level < 1:
+        raise OptionsError(
+            "--line-stretch-level: expected a fraction between 0 and 1 (of the snatch "
+            f"peak's rise), found {line_stretch_level!r}"
+        )
     if acceleration_kind not in ACCELERATION_KINDS:
         raise OptionsError(
             f"--acceleration-kind: expected one of {', '.join(ACCELERATION_KINDS)}, "
@@ -489,33 +561,48 @@ def _scan(
             if len(columns) == 1
             else f"the magnitude of {names}"
         )
-        used = {c.name for c in columns}
+        used = {c.name: a for c, a in zip(columns, axes, strict=True)}
     else:
         kind = "force"
         column = _force_column(table, force_column)
         values, unit = _measured_force(table, column, force_unit, force_scale)
         newton = to_si(values, unit, "force")
-        used = {column.name}
-    _warn_unknown_units(table, used | _clock_columns(clock, table))
-    finite = np.isfinite(newton)
-    if not finite.all():
-        k = int(np.argmax(~finite))
-        raise TableError(
-            "expected a force in every row, found an empty cell",
-            source=table.source,
-            line=int(table.lines[k]),
-        )
+        used = {column.name: values}
+    _warn_unknown_units(table, set(used) | set(clock.columns))
     rows = slice(0, time.size)
     if window is not None:
         rows = _window_rows(window, clock, table)
+    for name, raw in used.items():  # every row inside the window has its reading
+        bad = ~np.isfinite(raw[rows])
+        if bad.any():
+            k = rows.start + int(np.argmax(bad))
+            raise TableError(
+                "expected a number in every row, found "
+                + ("an empty cell" if np.isnan(raw[k]) else f"{raw[k]!r}"),
+                source=table.source,
+                line=int(table.lines[k]),
+                field=name,
+            )
+    if not np.isfinite(newton[rows]).all():
+        k = rows.start + int(np.argmax(~np.isfinite(newton[rows])))
+        raise TableError(
+            "expected a force that is finite in SI, found one that overflows",
+            source=table.source,
+            line=int(table.lines[k]),
+            field=next(iter(used)),
+        )
     t = time[rows]
     weight = conditions.suspended_mass * STANDARD_GRAVITY
     duration_s = None
     if duration is not None:
         number, text = parse_number_and_unit(str(duration), "time", field="--duration")
         duration_s = float(to_si(number, text, "time"))
-        if not duration_s > 0:
-            raise OptionsError(f"--duration: expected a positive time, found '{duration}'")
+        step = float(np.median(np.diff(time))) if time.size > 1 else 0.0
+        if not (math.isfinite(duration_s) and duration_s >= 2 * step):
+            raise OptionsError(
+                f"--duration: expected a time of two samples ({2 * step:.4g} s) or more, "
+                f"found '{duration}'"
+            )
     events = find_events(
         t,
         newton[rows],
@@ -532,18 +619,14 @@ def _scan(
     )  # fmt: skip
 
 
-def _clock_columns(clock: Clock, table: RawTable) -> set[str]:
-    return {n for n in table.columns if f"'{n}'" in clock.name}
-
-
 def _warn_unknown_units(table: RawTable, used: set[str]) -> None:
     """A unit pint does not know, in a column the import does not use: a warning."""
-    from parashock.ingest.logs import _is_unit
+    from parashock.ingest.logs import is_unit
 
     odd = [
         c
         for n, c in table.columns.items()
-        if n not in used and c.unit is not None and not _is_unit(c.unit)
+        if n not in used and c.unit is not None and not is_unit(c.unit)
     ]
     if odd:
         warnings.warn(
@@ -566,7 +649,7 @@ def _window_rows(window, clock: Clock, table: RawTable) -> slice:
     b = clock.seconds(end, "--window")
     if not b > a:
         raise OptionsError(f"--window: expected START before END, found {start} {end}")
-    i, j = np.searchsorted(clock.time, [a, b], side="left")
+    i = int(np.searchsorted(clock.time, a, side="left"))
     j = int(np.searchsorted(clock.time, b, side="right"))
     if j - i < 2:
         raise OptionsError(
@@ -577,7 +660,8 @@ def _window_rows(window, clock: Clock, table: RawTable) -> slice:
     return slice(int(i), j)
 
 
-def _no_opening(log: FlightLog) -> InputError:
+def no_opening_error(log: FlightLog) -> InputError:
+    """The error for a log with no opening in it: what the log holds instead."""
     s = log.force / log.weight
     floor = log_floor(log.time, s)
     low = float(np.mean(s < floor + FREE_FALL_LEVEL))
@@ -686,11 +770,8 @@ def import_test(
     TestRecord or ImportResult
     """
     header, conditions_obj = _header_and_conditions(conditions, fields)
-    log = _scan(
-        force, conditions_obj, force_column, acceleration_column, acceleration_unit,
-        acceleration_kind, force_unit, force_scale, time_column, counter_column,
-        sample_rate, log_start, sheet, window, duration, line_stretch_level,
-    )  # fmt: skip
+    settings = {k: v for k, v in locals().items() if k in SCAN_OPTIONS}
+    log = _scan(force, conditions_obj, **settings)
     chosen = _choose(log, event)
     result = _event_record(
         log, chosen, header, conditions_obj, film, frame_rate, frame_zero, time_zero,
@@ -714,12 +795,7 @@ def import_events(force, conditions=None, *, fields=None, **options) -> list[Imp
     -------
     list of ImportResult
     """
-    scan_keys = (
-        "force_column", "acceleration_column", "acceleration_unit", "acceleration_kind",
-        "force_unit", "force_scale", "time_column", "counter_column", "sample_rate",
-        "log_start", "sheet", "window", "duration", "line_stretch_level",
-    )  # fmt: skip
-    unknown = set(options) - set(scan_keys) - {"time_zero", "tare"}
+    unknown = set(options) - set(SCAN_OPTIONS) - {"time_zero", "tare"}
     if unknown:
         raise OptionsError(
             "import_events: unexpected options "
@@ -727,12 +803,10 @@ def import_events(force, conditions=None, *, fields=None, **options) -> list[Imp
             + " (a film table belongs to one event: import it with event=N)"
         )
     header, conditions_obj = _header_and_conditions(conditions, fields)
-    settings = {k: options.get(k) for k in scan_keys}
-    settings["acceleration_kind"] = options.get("acceleration_kind") or "specific-force"
-    settings["line_stretch_level"] = options.get("line_stretch_level") or LINE_STRETCH_LEVEL
-    log = _scan(force, conditions_obj, *settings.values())
+    settings = {k: v for k, v in options.items() if k in SCAN_OPTIONS and v is not None}
+    log = _scan(force, conditions_obj, **settings)
     if not log.events:
-        raise _no_opening(log)
+        raise no_opening_error(log)
     return [
         _event_record(
             log,
@@ -753,7 +827,7 @@ def import_events(force, conditions=None, *, fields=None, **options) -> list[Imp
 
 def _choose(log: FlightLog, event) -> Event:
     if not log.events:
-        raise _no_opening(log)
+        raise no_opening_error(log)
     if event is None:
         if len(log.events) == 1:
             return log.events[0]
@@ -765,12 +839,15 @@ def _choose(log: FlightLog, event) -> Event:
             source=log.table.source,
             field="--event",
         )
-    try:
-        number = int(event)
-    except (TypeError, ValueError):
+    if isinstance(event, str) and event.strip().lower() == "all":
         raise OptionsError(
-            f"--event: expected a number or 'all', found '{event}'"
-        ) from None
+            "--event all: one record per opening comes from import_events (the "
+            "command line's --event all --out DIR), not import_test"
+        )
+    text = str(event).strip()
+    if isinstance(event, bool) or not text.isdigit() or len(text) > 6:
+        raise OptionsError(f"--event: expected a number or 'all', found '{event}'")
+    number = int(text)
     if not 1 <= number <= len(log.events):
         raise OptionsError(
             f"--event: expected 1 to {len(log.events)} (the openings in "
@@ -820,8 +897,8 @@ def _event_record(
         header, film, frame_rate, frame_zero, t0, time, t_record, f_record, unit
     )
     header = _import_keys(header, log, e, film, time_zero, t0, zero, offset, unit)
-    if tare_note and log.kind == "specific-force":
-        header["tare"] = tare_note.split(": ", 1)[-1]
+    if tare_note:
+        header["tare"] = tare_note
     record = make_record(header, columns, source=source)
     if tf_source == "none":
         notices.append(
@@ -839,50 +916,58 @@ def _event_record(
 
 
 def _tared(log: FlightLog, e: Event):
-    """The force with the offset measured before line stretch removed."""
-    quiet = slice(e.start, e.stretch)
-    if e.stretch <= e.start:
-        raise TableError(
-            "--tare needs pre-trigger samples (before line stretch), found none",
-            source=log.table.source,
-            field="force",
-        )
+    """The force with the offset measured before line stretch removed.
+
+    A load cell's: the mean force from the crop's start to line stretch. An
+    accelerometer's zero-g offset of each axis: the mean over the first
+    :data:`TARE_SPAN` of the free fall, where the load is slowest and its own drag
+    least (0.1 % of g at 0.3 s from rest); refused without a free fall.
+    """
     t = log.time
-    span = f"{log.reading(float(t[e.start]))} to {log.reading(float(t[e.stretch - 1]))}"
-    if log.kind == "force" or log.kind == "kinematic":
+    if log.kind in ("force", "kinematic"):
+        if e.stretch <= e.start:
+            raise TableError(
+                "--tare needs pre-trigger samples (before line stretch), found none",
+                source=log.table.source,
+                field="force",
+            )
+        quiet = slice(e.start, e.stretch)
         offset = float(np.mean(log.force[quiet]))
         shown = offset if log.values is None else float(np.mean(log.values[quiet]))
-        return (
-            log.force - offset,
-            shown,
-            f"{log.table.source}: tare: the mean force before line stretch ({span}) "
-            "removed",
-        )
-    reading = np.abs(_combined([a[quiet] for a in log.axes], log.sign)) / STANDARD_GRAVITY
+        return log.force - offset, shown, None
+    a, b = e.fall
+    end = min(b, e.stretch, a + int(np.searchsorted(t[a:b], t[a] + TARE_SPAN)))
+    quiet = slice(a, end)
+    reading = (
+        np.abs(_combined([x[quiet] for x in log.axes], log.sign)) / STANDARD_GRAVITY
+        if end > a
+        else np.array([np.inf])
+    )
     level = float(np.median(reading))
-    length = float(t[e.stretch - 1] - t[e.start])
+    length = float(t[end - 1] - t[a]) if end > a else 0.0
     if level > TARE_FREE_FALL or length < TARE_MIN_FALL:
+        where = f"{log.reading(float(t[a]))} to {log.reading(float(t[end - 1]))}"
         raise TableError(
             "--tare on a specific-force log: an accelerometer's zero is what it reads "
             f"at 0 g, which only a free fall gives; found {level:.3g} g (median) over "
-            f"the {length:.3g} s before line stretch ({span}), where a free fall reads "
+            f"{length:.3g} s before the opening ({where}), where a free fall reads "
             f"below {TARE_FREE_FALL:g} g for {TARE_MIN_FALL:g} s or more (hanging still "
             "an accelerometer reads 1 g, which is no offset): leave --tare off",
             source=log.table.source,
             field="--tare",
         )
-    offsets = [float(np.mean(a[quiet])) for a in log.axes]
-    axes = [a - o for a, o in zip(log.axes, offsets, strict=True)]
-    m = log.weight / STANDARD_GRAVITY
-    force = m * _combined(axes, log.sign)
+    offsets = [float(np.mean(x[quiet])) for x in log.axes]
+    axes = [x - o for x, o in zip(log.axes, offsets, strict=True)]
+    force = log.weight / STANDARD_GRAVITY * _combined(axes, log.sign)
     shown = ", ".join(f"{o / STANDARD_GRAVITY:+.4f} g" for o in offsets)
-    return (
-        force,
-        None,
-        f"{log.table.source}: tare: zero-g offsets {shown} from the free fall before "
-        f"line stretch ({span}, {level:.3g} g median); the load's own drag there "
-        "counts as offset",
+    span = f"{log.reading(float(t[a]))} to {log.reading(float(t[end - 1]))}"
+    start = (
+        "the log starts in the fall: the load's speed there is unknown and its drag "
+        "counts as offset"
+        if a == 0
+        else "the first of the fall, where the load's own drag is least"
     )
+    return force, None, f"zero-g offsets {shown} from the free fall {span} ({start})"
 
 
 def _header_and_conditions(conditions, fields, need_id: bool = True):
@@ -937,9 +1022,13 @@ def _with_film(
             f"{frames} frames)"
         )
         tf_source = "film"
-    keep = film.time >= t0 - 1e-12
-    if not keep.all():
-        header["pre_trigger_frames"] = str(int(np.sum(~keep)))
+    before = film.time < t0 - 1e-12
+    after = film.time > t0 + t_record[-1] + 1e-12  # past the event's crop
+    keep = ~before & ~after
+    if before.any():
+        header["pre_trigger_frames"] = str(int(np.sum(before)))
+    if after.any():
+        header["frames_after_crop"] = str(int(np.sum(after)))
     frame_t = np.round(film.time[keep] - t0, digits)
     all_t = np.union1d(columns["time"][1], frame_t)
 
@@ -988,6 +1077,10 @@ def _import_keys(header, log: FlightLog, e: Event, film, time_zero, t0, zero, of
         + (f" ({log.clock.reading(0.0)})" if log.clock.epoch is not None else ""),
     }[time_zero]
     header["pre_trigger_rows"] = str(zero - e.start)
+    clock = log.clock
+    header["clock"] = clock.name + (
+        f" (Unix time from {clock.reading(0.0)})" if clock.epoch is not None else ""
+    )
     if len(log.events) > 1 or e.free_fall > 0:
         header["event"] = (
             f"{e.number} of {len(log.events)} in the log, cropped from "
@@ -1147,9 +1240,15 @@ def import_campaign(manifest, *, skip_bad: bool = False, progress: bool = False,
         try:
             records.append(import_test(**arguments))
         except InputError as exc:
+            text = str(exc)
+            if isinstance(exc, EventChoiceError):
+                text = text.replace(
+                    "with --event N, or --event all --out DIR",
+                    "in the row's 'event' column (a number)",
+                )
             if not skip_bad:
-                raise InputError(f"{manifest} line {line}: {exc}") from None
-            failures.append((line, str(exc)))
+                raise InputError(f"{manifest} line {line}: {text}") from None
+            failures.append((line, text))
     ids = [r.test_id for r in records]
     twice = sorted({i for i in ids if ids.count(i) > 1})
     if twice:

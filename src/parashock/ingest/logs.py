@@ -28,7 +28,16 @@ import pandas as pd
 
 from parashock.exceptions import FileFormatError, InputError, MissingFieldError, TableError
 
-__all__ = ["RawColumn", "RawTable", "read_log", "SNIFF_LINES"]
+__all__ = [
+    "RawColumn",
+    "RawTable",
+    "read_log",
+    "fold_name",
+    "is_unit",
+    "split_label",
+    "SNIFF_LINES",
+    "MAX_LINE_LENGTH",
+]
 
 SNIFF_LINES = 400
 """Lines of a text log read to find its delimiter, header and first data row."""
@@ -117,6 +126,7 @@ class RawTable:
         a name given with its unit as the header writes it (``Time(s)``) is the
         column ``Time``.
         """
+        name = str(name)
         if name in self.columns:
             return self.columns[name]
         bare = split_label(name)[0]
@@ -125,11 +135,13 @@ class RawTable:
                 return self.column(bare, option)
             except MissingFieldError:
                 pass
-        wanted = _fold(name)
-        matches = [c for key, c in self.columns.items() if _fold(key) == wanted]
+        wanted = fold_name(name)
+        matches = [c for key, c in self.columns.items() if fold_name(key) == wanted]
         if not matches and "/" not in name:  # a TDMS channel named without its group
             matches = [
-                c for key, c in self.columns.items() if _fold(key.split("/")[-1]) == wanted
+                c
+                for key, c in self.columns.items()
+                if fold_name(key.split("/")[-1]) == wanted
             ]
         if len(matches) == 1:
             return matches[0]
@@ -159,7 +171,8 @@ class RawTable:
         return values
 
 
-def _fold(name: str) -> str:
+def fold_name(name: str) -> str:
+    """A name folded for matching: lower case, no spaces, underscores or dashes."""
     return re.sub(r"[\s_\-]+", "", name.strip().lower())
 
 
@@ -304,25 +317,29 @@ def _layout(lines: list[str], delimiter: str, decimal: str, source: str):
 def _is_units_row(cells: list[str]) -> bool:
     """A row of units only: ``[s]``, ``(N)``, ``lbf``, ``g``, ``°/1e7``...
 
-    No cell is a number, and at least a quarter of the filled cells are units pint
-    knows or are written in brackets: a logger's own units (``°/1e7``, ``°/10``,
+    No cell is a number or a name with its unit (``time [s]``: that is a header), and
+    at least a quarter of the filled cells are units pint knows or are written in
+    brackets: a logger's own units (``°/1e7``, ``°/10``,
     ``mPA``, ``Gauss``) stand beside known ones, and the importer decides, column by
     column, whether it needs them.
     """
     filled = [c.strip() for c in cells if c.strip()]
     if not filled:
         return False
+    if any(_LABEL.match(c) and _LABEL.match(c).group(1) for c in filled):
+        return False  # 'time [s]': a header with its units, not a units row
     known = 0
     for cell in filled:
         inner = re.match(r"^[\[(](.*)[\])]$", cell)
         text = inner.group(1) if inner else cell
         if _NUMBER.match(text) or _CLOCK.match(text):
             return False
-        known += bool(inner) or _is_unit(text)
+        known += bool(inner) or is_unit(text)
     return known >= 1 and 4 * known >= len(filled)
 
 
-def _is_unit(text: str) -> bool:
+def is_unit(text: str) -> bool:
+    """Whether the unit library reads ``text`` as a unit."""
     from parashock.units import _parse_units
 
     try:

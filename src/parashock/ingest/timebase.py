@@ -29,7 +29,7 @@ from parashock.exceptions import (
     TableError,
     UnitError,
 )
-from parashock.ingest.logs import RawTable, _fold
+from parashock.ingest.logs import RawTable, fold_name
 from parashock.units import parse_unit, to_si
 
 __all__ = [
@@ -97,6 +97,9 @@ LINE_STRETCH_LEVEL = 0.10
 """Line stretch: the first sample of the rise to the snatch peak at or above this
 fraction of the peak's rise above the pre-trigger level. [-]"""
 
+RATE_LIMITS = (1e-3, 1e9)
+"""Sample and frame rates a log or a film may have (one sample in 1000 s to 1 GHz). [Hz]"""
+
 _FREQUENCY_UNITS = {
     "hz": 1.0,
     "khz": 1e3,
@@ -128,6 +131,11 @@ def parse_rate(text, option: str) -> float:
             f"{option}: expected a rate in Hz, kHz or fps, found the unit '{unit}'"
         )
     rate = value * _FREQUENCY_UNITS[unit]
+    if not RATE_LIMITS[0] <= rate <= RATE_LIMITS[1]:
+        raise OptionsError(
+            f"{option}: expected a rate from {RATE_LIMITS[0]:g} Hz to {RATE_LIMITS[1]:g} "
+            f"Hz, found '{text}'"
+        )
     if not rate > 0:
         raise OptionsError(f"{option}: expected a positive rate, found '{text}'")
     return rate
@@ -135,7 +143,7 @@ def parse_rate(text, option: str) -> float:
 
 def _find(table: RawTable, names) -> str | None:
     for name in table.columns:
-        if _fold(name) in names:
+        if fold_name(name) in names:
             return name
     return None
 
@@ -159,6 +167,8 @@ class Clock:
         Seconds since midnight (or ``day``) of ``time == 0``, for text clocks. [s]
     notes : list of str
         What the user should know (another clock passed over, say).
+    columns : tuple of str
+        The columns that gave the clock.
     """
 
     time: np.ndarray
@@ -167,20 +177,21 @@ class Clock:
     day: object = None
     origin: float | None = None
     notes: list[str] = field(default_factory=list)
+    columns: tuple[str, ...] = ()
 
     def reading(self, t: float) -> str | None:
-        """The log's own clock at log time ``t``, as text with ms (or None)."""
+        """The log's own clock at log time ``t``, as text to the ms (or None)."""
         if self.epoch is not None:
-            stamp = pd.Timestamp(self.epoch + t, unit="s", tz="UTC")
-            return stamp.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+            stamp = pd.Timestamp(self.epoch, unit="s", tz="UTC") + pd.Timedelta(seconds=t)
+            return stamp.round("ms").strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
         if self.origin is None:
             return None
         seconds = self.origin + t
         if self.day is not None:
             stamp = self.day + pd.Timedelta(seconds=seconds)
-            return stamp.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
+            return stamp.round("ms").strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
         stamp = pd.Timestamp(0) + pd.Timedelta(seconds=seconds % 86400.0)
-        return stamp.strftime("%H:%M:%S.%f")[:-3]
+        return stamp.round("ms").strftime("%H:%M:%S.%f")[:-3]
 
     def seconds(self, text, option: str) -> float:
         """Log time of a time given as seconds or as the log's own clock. [s]
@@ -198,6 +209,9 @@ class Clock:
             return number
         try:
             if self.epoch is not None:
+                if not re.match(r"^\d{4}-\d{2}-\d{2}", value):  # a clock: the log's day
+                    day = pd.Timestamp(self.epoch, unit="s").strftime("%Y-%m-%d")
+                    value = f"{day} {value}"
                 stamp = pd.Timestamp(value)
                 stamp = stamp.tz_localize("UTC") if stamp.tzinfo is None else stamp
                 return stamp.timestamp() - self.epoch
@@ -236,11 +250,11 @@ def _clock_candidates(table: RawTable) -> list[str]:
     By name, in the order of :data:`TIME_NAMES`, then any other whose name holds
     'time' or 'clock'.
     """
-    named = [n for key in TIME_NAMES for n in table.columns if _fold(n) == key]
+    named = [n for key in TIME_NAMES for n in table.columns if fold_name(n) == key]
     others = [
         n
         for n in table.columns
-        if n not in named and ("time" in _fold(n) or "clock" in _fold(n))
+        if n not in named and ("time" in fold_name(n) or "clock" in fold_name(n))
     ]
     return list(dict.fromkeys(named + others))
 
@@ -304,8 +318,13 @@ def read_clock(
         column = table.column(time_column, "--time-column")
         clock = _one_clock(table, column, start)
         if clock is None:
-            return _repeating(table, column, start, rate, [])
-        return clock
+            others = [
+                n
+                for n in _clock_candidates(table)
+                if n != column.name and _timelike(table, table.columns[n])
+            ]
+            return _repeating(table, column, start, rate, others, asked=True)
+        return _rate_ignored(clock, rate, table)
     seconds, index = _find(table, _SECOND_NAMES), _find(table, _INDEX_NAMES)
     if seconds is not None and index is not None:
         return _epoch(_seconds_and_index(table, seconds, index, rate), table)
@@ -328,7 +347,10 @@ def read_clock(
                 source=table.source,
                 field="time",
             )
-        return Clock(np.arange(len(table)) / rate, f"the sample rate {rate:g} Hz")
+        return Clock(
+            _increasing(np.arange(len(table)) / rate, table, "--sample-rate"),
+            f"the sample rate {rate:g} Hz",
+        )
     passed = []
     for name in names:
         clock = _one_clock(table, table.columns[name], start)
@@ -339,7 +361,7 @@ def read_clock(
                     + ", ".join(f"'{n}'" for n in passed)
                     + " repeats or goes back (--time-column chooses)"
                 )
-            return clock
+            return _rate_ignored(clock, rate, table)
         passed.append(name)
     return _repeating(table, table.columns[names[0]], start, rate, names[1:])
 
@@ -389,11 +411,13 @@ def _one_clock(table: RawTable, column, start) -> Clock | None:
             return None
         for note in notes:
             warnings.warn(note, DataWarning, stacklevel=3)
-        return _epoch(Clock(seconds, f"'{column.name}'"), table)
+        return _epoch(Clock(seconds, f"'{column.name}'", columns=(column.name,)), table)
     seconds, day, origin = _text_times(column, table, start)
     if not np.all(np.diff(seconds) > 0):
         return None
-    return Clock(seconds, f"'{column.name}'", day=day, origin=origin)
+    return Clock(
+        seconds, f"'{column.name}'", day=day, origin=origin, columns=(column.name,)
+    )
 
 
 def _epoch(clock: Clock, table: RawTable) -> Clock:
@@ -405,7 +429,17 @@ def _epoch(clock: Clock, table: RawTable) -> Clock:
     return clock
 
 
-def _repeating(table, column, start, rate, others) -> Clock:
+def _rate_ignored(clock: Clock, rate, table: RawTable) -> Clock:
+    if rate is not None:
+        clock.notes.append(
+            f"{table.source}: --sample-rate {rate:g} Hz left unused: the log has a clock "
+            f"({clock.name}); it sets the rate of a sample counter or of a log without "
+            "a clock"
+        )
+    return clock
+
+
+def _repeating(table, column, start, rate, others, asked: bool = False) -> Clock:
     """No clock is strictly increasing: whole seconds with a counter, or an error."""
     index = _find(table, _INDEX_NAMES)
     if column.numeric and index is not None and index != column.name:
@@ -414,33 +448,89 @@ def _repeating(table, column, start, rate, others) -> Clock:
         values = to_si(column.values, column.unit or "s", "time")
     else:
         values = _text_times(column, table, start)[0]
-    hint = (
-        "; the other clocks (" + ", ".join(f"'{n}'" for n in others) + ") neither"
-        if others
-        else ""
-    )
-    try:
-        _increasing(values, table, column.name)
-    except TableError as exc:
+    if asked:
+        hint = (
+            "; the log's other clocks: " + ", ".join(f"'{n}'" for n in others)
+            if others
+            else "; the log has no other clock"
+        )
+    else:
+        hint = (
+            "; the other clocks (" + ", ".join(f"'{n}'" for n in others) + ") neither"
+            if others
+            else ""
+        )
+    steps = np.diff(values)
+    if np.any(~(steps > 0)):
+        k = int(np.argmax(~(steps > 0))) + 1
+        if column.numeric:
+            found = f"{values[k]:.9g} s after {values[k - 1]:.9g} s"
+        else:
+            found = f"'{column.values[k]}' after '{column.values[k - 1]}'"
         raise TableError(
-            f"{exc.message}{hint}: choose the clock with --time-column, or give "
+            f"expected strictly increasing time on the clock '{column.name}', found "
+            f"{found}{hint}: choose the clock with --time-column, or give "
             "--counter-column for a sample counter within whole seconds",
             source=table.source,
-            line=exc.line,
+            line=int(table.lines[k]),
             field=column.name,
-        ) from None
+        )
     return Clock(values, f"'{column.name}'")  # pragma: no cover - increasing after all
 
 
-def _seconds_and_index(table, seconds_name, index_name, rate) -> np.ndarray:
-    whole = table.numbers(table.columns[seconds_name])
-    index = table.numbers(table.columns[index_name])
-    first = float(np.nanmin(index))
+def _seconds_and_index(table, seconds_name, index_name, rate) -> Clock:
+    """Whole seconds plus a sample counter within the second, as one clock.
+
+    The sum is made from the first whole second on, so that a clock of Unix time
+    (1.6e9 s, where a float's spacing is 2.4e-7 s) keeps its sample times exact.
+    """
+    whole_column, index_column = table.columns[seconds_name], table.columns[index_name]
+    if not whole_column.numeric:
+        raise TableError(
+            f"expected whole seconds (numbers) beside the sample counter '{index_name}', "
+            f"found text such as '{whole_column.values[0]}'",
+            source=table.source,
+            field=seconds_name,
+        )
+    whole = table.numbers(whole_column)
+    index = table.numbers(index_column)
+    finite = np.isfinite(index) & np.isfinite(whole)
+    if not finite.all():
+        k = int(np.argmax(~finite))
+        raise TableError(
+            "expected whole seconds and a sample counter in every row, found an empty cell",
+            source=table.source,
+            line=int(table.lines[k]),
+            field=seconds_name if not np.isfinite(whole[k]) else index_name,
+        )
+    if np.any(index != np.round(index)) or np.any(whole != np.round(whole)):
+        column = index_name if np.any(index != np.round(index)) else seconds_name
+        values = index if column == index_name else whole
+        k = int(np.argmax(values != np.round(values)))
+        raise TableError(
+            f"expected whole numbers (whole seconds and a sample counter), found "
+            f"{values[k]!r}",
+            source=table.source,
+            line=int(table.lines[k]),
+            field=column,
+        )
+    first = float(np.min(index))
     if rate is None:
-        rate = float(np.nanmax(index)) - first + 1  # samples in a whole second
-    t = whole + (index - first) / rate
+        rate = float(np.max(index)) - first + 1  # samples in a whole second
+    origin = float(whole[0])
+    t = (whole - origin) + (index - first) / rate
     name = f"'{seconds_name}' + '{index_name}'"
-    return Clock(_increasing(t, table, name), f"{name} at {rate:g} samples/s")
+    clock = Clock(
+        _increasing(t, table, name),
+        f"{name} at {rate:g} samples/s",
+        columns=(seconds_name, index_name),
+    )
+    if origin > EPOCH_THRESHOLD:
+        clock.epoch = origin + float(t[0])
+        clock.time = t - t[0]
+    else:
+        clock.time = t + origin  # the log's own seconds, as written
+    return clock
 
 
 def _clock_seconds(text: pd.Series, day=None) -> tuple[np.ndarray, object]:
@@ -469,7 +559,7 @@ def _text_times(column, table: RawTable, start):
     try:
         seconds, day = _clock_seconds(text)
     except (ValueError, TypeError):
-        bad = next((k for k, v in enumerate(column.values) if not _parses(str(v))), 0)
+        bad = _first_unparsed(column.values)
         raise TableError(
             "expected a time (seconds, a clock hh:mm:ss.fff or a date-time), found "
             f"'{column.values[bad]}'",
@@ -493,12 +583,22 @@ def _text_times(column, table: RawTable, start):
     return seconds - origin, day, float(origin)
 
 
-def _parses(text: str) -> bool:
-    try:
-        _clock_seconds(pd.Series([text], dtype="string"))
-    except (ValueError, TypeError):
-        return False
-    return True
+def _first_unparsed(values) -> int:
+    """The first cell that is no clock or date-time of the column's kind.
+
+    Vectorised: a log of an hour holds millions of cells. The kind is the first
+    cell's (date-time or clock); a cell of the other kind is at fault too.
+    """
+    text = pd.Series(values, dtype="string").str.strip().str.replace(",", ".", regex=False)
+    dated = text.str.match(r"^\d{4}-\d{2}-\d{2}").fillna(False)
+    if dated.iloc[0]:
+        parsed = pd.to_datetime(text, format="ISO8601", errors="coerce")
+        bad = parsed.isna().to_numpy() | ~dated.to_numpy()
+    else:
+        clock = text.where(text.str.count(":") >= 2, "00:" + text)
+        parsed = pd.to_timedelta(clock, errors="coerce")
+        bad = parsed.isna().to_numpy() | dated.to_numpy()
+    return int(np.argmax(bad)) if bad.any() else 0
 
 
 def _increasing(t: np.ndarray, table: RawTable, name: str) -> np.ndarray:
@@ -527,13 +627,22 @@ def pre_trigger_level(force: np.ndarray) -> tuple[float, float]:
     return level, noise
 
 
-def find_snatch(force: np.ndarray, *, source: str | None = None, pre_trigger=None) -> int:
+def find_snatch(
+    force: np.ndarray,
+    *,
+    source: str | None = None,
+    pre_trigger=None,
+    min_height: float = 0.0,
+    prominence: float = SNATCH_PROMINENCE,
+) -> int:
     """Index of the snatch-force peak: the first prominent local maximum.
 
     A candidate is a local maximum (the first sample counts: a log may start on
     it) that rises above the pre-trigger level by at least :data:`SNATCH_MIN_RISE`
     of the log's largest rise and :data:`SNATCH_NOISE_FACTOR` noise deviations,
-    with a prominence of at least :data:`SNATCH_PROMINENCE` of its rise.
+    with a prominence of at least ``prominence`` (default
+    :data:`SNATCH_PROMINENCE`) of its rise, and at least ``min_height`` above the
+    pre-trigger level (in the force's unit).
 
     Raises
     ------
@@ -543,17 +652,17 @@ def find_snatch(force: np.ndarray, *, source: str | None = None, pre_trigger=Non
     level, noise = pre_trigger if pre_trigger is not None else pre_trigger_level(force)
     rise = force - level
     top = float(np.max(rise))
-    height = max(SNATCH_MIN_RISE * top, SNATCH_NOISE_FACTOR * noise)
+    height = max(SNATCH_MIN_RISE * top, SNATCH_NOISE_FACTOR * noise, min_height)
     if top > 0:
         padded = np.r_[min(0.0, float(rise[0])), rise]
         peaks, props = find_peaks(padded, height=height, prominence=0.0)
-        for p, prominence in zip(peaks - 1, props["prominences"], strict=True):
-            if prominence >= SNATCH_PROMINENCE * rise[p]:
+        for p, prominence_p in zip(peaks - 1, props["prominences"], strict=True):
+            if prominence_p >= prominence * rise[p]:
                 return int(p)
     raise TableError(
         "expected a snatch-force peak, found none: searched for the first local "
         f"maximum rising {height:.4g} above the pre-trigger level {level:.4g} (in the "
-        f"force's unit) and standing out by {SNATCH_PROMINENCE:.0%} of its rise; use "
+        f"force's unit) and standing out by {prominence:.0%} of its rise; use "
         "--time-zero keep to keep the log's own zero",
         source=source,
         field="force",

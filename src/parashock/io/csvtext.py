@@ -76,9 +76,20 @@ def format_number(value: float) -> str:
     return repr(float(value))
 
 
+SAFE_NAME_LENGTH = 120
+"""The longest file name stem made from a test id; a longer id is cut and a digest of
+the whole id added, so that names stay unique and within every file system's limit
+(255 bytes). [characters]"""
+
+
 def safe_name(text: str) -> str:
     """Turn a test id into a file name stem (letters, digits, ``._-`` kept)."""
     stem = re.sub(r"[^A-Za-z0-9._-]+", "_", text.strip()).strip("._")
+    if len(stem) > SAFE_NAME_LENGTH:
+        import hashlib
+
+        digest = hashlib.sha1(text.encode("utf-8")).hexdigest()[:10]
+        stem = f"{stem[: SAFE_NAME_LENGTH - 11]}-{digest}"
     return stem or "test"
 
 

@@ -53,24 +53,25 @@ QUANTITY_FIELDS: dict[str, str] = {
     "peak_time": "time",
 }
 
-#: Hard limits of the quantities, in SI: beyond them a value is no physical case of
-#: this model (its products overflow, its integrations never end), and reading it is
-#: a named error, not a warning. The plausible ranges (:data:`PLAUSIBLE`) lie well
-#: inside. (low, high, as documented)
+#: Hard limits of the quantities, in SI: beyond them a value is no case of this model
+#: at all (its products overflow or underflow to denormals, its integrations never
+#: end), and reading it is a named error, not a warning. They lie orders of magnitude
+#: outside the plausible ranges (:data:`PLAUSIBLE`), which warn. (low, high, as
+#: documented)
 HARD_LIMITS: dict[str, tuple[float, float, str]] = {
-    "nominal_diameter": (1e-3, 1e3, "1 mm to 1 km"),
-    "suspended_weight": (1e-4, 1e9, "1e-4 N to 1e9 N"),
-    "suspended_mass": (1e-5, 1e8, "1e-5 kg to 1e8 kg"),
-    "snatch_velocity": (0.1, 3e3, "0.1 m/s to 3 km/s"),
-    "air_density": (1e-6, 1e2, "1e-6 to 100 kg/m^3"),
-    "filling_time": (1e-4, 1e4, "0.1 ms to 1e4 s"),
-    "suspension_line_length": (1e-3, 1e4, "1 mm to 10 km"),
-    "parachute_weight": (0.0, 1e9, "at most 1e9 N"),
-    "parachute_mass": (0.0, 1e8, "at most 1e8 kg"),
-    "load_drag_area": (0.0, 1e6, "at most 1e6 m^2"),
-    "drag_coefficient": (1e-3, 10.0, "0.001 to 10"),
-    "max_force": (1e-6, 1e12, "1e-6 N to 1e12 N"),
-    "peak_time": (0.0, 1e5, "at most 1e5 s"),
+    "nominal_diameter": (1e-5, 1e5, "10 um to 100 km"),
+    "suspended_weight": (1e-6, 1e12, "1e-6 N to 1e12 N"),
+    "suspended_mass": (1e-7, 1e11, "1e-7 kg to 1e11 kg"),
+    "snatch_velocity": (1e-5, 1e5, "1e-5 m/s to 100 km/s"),
+    "air_density": (1e-9, 1e4, "1e-9 to 1e4 kg/m^3"),
+    "filling_time": (1e-7, 1e6, "0.1 us to 1e6 s"),
+    "suspension_line_length": (1e-5, 1e5, "10 um to 100 km"),
+    "parachute_weight": (0.0, 1e12, "at most 1e12 N"),
+    "parachute_mass": (0.0, 1e11, "at most 1e11 kg"),
+    "load_drag_area": (0.0, 1e8, "at most 1e8 m^2"),
+    "drag_coefficient": (1e-4, 100.0, "1e-4 to 100"),
+    "max_force": (1e-9, 1e15, "1e-9 N to 1e15 N"),
+    "peak_time": (0.0, 1e7, "at most 1e7 s"),
 }
 
 FULL_OPEN_AREA_FIELD = "full_open_area"

@@ -38,7 +38,10 @@ def plot_log(log, path=None, *, highlight=(), ax=None):
     for e in log.events:
         chosen = e.number in highlight
         colour = "tab:red" if chosen else "tab:blue"
-        ax.axvspan(t[e.start], t[e.end - 1], color=colour, alpha=0.15 if chosen else 0.08)
+        # the record: snatch to the crop's end; lighter, the pre-trigger margin (kept
+        # for the tare, dropped from the record)
+        ax.axvspan(t[e.snatch], t[e.end - 1], color=colour, alpha=0.18 if chosen else 0.1)
+        ax.axvspan(t[e.start], t[e.snatch], color=colour, alpha=0.06)
         ax.axvline(t[e.snatch], color=colour, lw=1.0)
         ax.axvline(t[e.stretch], color=colour, lw=0.6, ls=":")
         ax.annotate(
@@ -57,7 +60,8 @@ def plot_log(log, path=None, *, highlight=(), ax=None):
     ax.set_title(
         f"{log.table.source.split('/')[-1]}: {len(log.events)} opening"
         + ("s" if len(log.events) != 1 else "")
-        + " (shaded: the crop; solid: the snatch; dotted: line stretch)",
+        + " (shaded: the record, lighter: its pre-trigger margin; solid: the snatch; "
+        "dotted: line stretch)",
         fontsize=9,
     )
     return finish(fig, path)

@@ -32,7 +32,18 @@ import numpy as np
 
 from parashock.units import STANDARD_GRAVITY
 
-__all__ = ["Flight", "simulate_flight", "write_sensor_box", "write_serial_imu"]
+__all__ = [
+    "Flight",
+    "simulate_flight",
+    "write_sensor_box",
+    "write_serial_imu",
+    "write_example",
+    "LOAD_DRAG_FADE",
+]
+
+LOAD_DRAG_FADE = 0.5
+"""The load's own drag at line stretch fades with this time constant as the canopy
+slows the load. [s]"""
 
 
 @dataclass
@@ -72,10 +83,12 @@ class Flight:
     noise: float = 0.0
 
     def truth_force(self, k: int = 0):
-        """The opening ``k``'s record force on the log's samples after its snatch.
+        """What opening ``k`` puts on the load, on the log's samples from its snatch.
 
-        Returns ``(t, force)``: record time (from the snatch) and the riser force
-        ``m_l g |f|`` of the noiseless signal. [s], [N]
+        Returns ``(t, force)``: record time (from the snatch) and ``m_l g |f|`` of
+        the noiseless signal, the riser force of the record plus the load's own drag
+        (which fades over :data:`LOAD_DRAG_FADE` from its free-fall value): what the
+        importer gives for a sheet without ``load_drag_area``. [s], [N]
         """
         t0 = self.snatch[k]
         keep = self.time >= t0 - 1e-9
@@ -102,7 +115,8 @@ def simulate_flight(
     landing_factor: float = 1.4,
     start_in_free_fall: bool = False,
     noise: float = 0.004,
-    fall_drag: float = 0.15,
+    terminal_speed: float = 55.0,
+    deployment_bump: float = 0.0,
     bias=(0.0, 0.0, 0.0),
 ) -> Flight:
     """A whole flight with one opening per record.
@@ -130,9 +144,13 @@ def simulate_flight(
         The log starts in free fall (no ground, no carrier).
     noise : float, optional
         Standard deviation of each axis's noise. [g]
-    fall_drag : float, optional
-        The largest reading in free fall, the load's own drag over its weight as it
-        gathers speed (0: a true 0 g). [g]
+    terminal_speed : float, optional
+        The load's own terminal speed: in free fall from rest it reads its drag over
+        its weight, ``(v / v_t)^2`` g with ``v = v_t tanh(g t / v_t)`` (0.13 g after
+        2 s at 55 m/s; ``inf`` for a true 0 g). [m/s]
+    deployment_bump : float, optional
+        A bump of this much (the deployment bag stripping off), 20 ms long, 40 % into
+        each free fall. [g]
     bias : sequence of 3 float, optional
         Zero-g offset of each axis, added to what it reads. [g]
 
@@ -176,17 +194,20 @@ def simulate_flight(
         fall = free_fall if j == 0 else between
         n = _samples(fall, rate)
         tau = np.arange(n) * dt
-        v_term = 55.0  # the load's own terminal speed [m/s]
-        v = v_term * np.tanh(STANDARD_GRAVITY * (tau + 0.3 * j) / v_term)
-        ff = np.minimum((v / v_term) ** 2 * 0.5, fall_drag)  # drag / weight
-        bump = int(0.4 * n)  # the deployment bag strips: a bump well below 0.5 g
-        ff[bump : bump + max(2, int(0.02 * rate))] += 0.2 if fall_drag else 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.tanh(STANDARD_GRAVITY * tau / terminal_speed)
+        ff = np.nan_to_num(ratio) ** 2  # drag / weight of the load falling from rest
+        bump = int(0.4 * n)
+        ff[bump : bump + max(2, int(0.02 * rate))] += deployment_bump
         add("free fall" if j == 0 else "cut-away", ff)
         t_rec, f_rec = record.force_trace()
         weight = record.conditions.suspended_mass * STANDARD_GRAVITY
         times = np.arange(0.0, t_rec[-1] + 1e-9, dt)
         # a riser cannot push: the record's negative samples are its load cell's noise
         opening = np.maximum(np.interp(times, t_rec, f_rec), 0.0) / weight
+        # the load's own drag goes on under the riser force, fading as the canopy
+        # slows the load: |f| = (F + D_load) / W
+        opening = opening + ff[-1] * np.exp(-times / LOAD_DRAG_FADE)
         # line stretch: the rise from the free fall to the snatch peak
         rise = ff[-1] + (opening[0] - ff[-1]) * np.arange(1, 7) / 7
         add("line stretch", rise)
@@ -230,6 +251,18 @@ def write_sensor_box(flight: Flight, path, *, epoch: float = 1608561234.0) -> Pa
     number within that second, 0 to rate - 1); the first sample falls ``epoch``'s
     fraction into its second. Position, heading, temperature, pressure and the
     magnetometer ride along in units of the box's own.
+
+    Parameters
+    ----------
+    flight : Flight
+    path : str or pathlib.Path
+        The file to write.
+    epoch : float, optional
+        Unix time of the first sample. [s]
+
+    Returns
+    -------
+    pathlib.Path
     """
     path = Path(path)
     rate = int(round(flight.rate))
@@ -274,6 +307,20 @@ def write_serial_imu(
     ``ChipTime`` is the chip's own clock (ms, strictly increasing); ``Time(s)`` is
     the PC's receive clock, one stamp for each batch of ``batch`` samples, the time
     the batch arrived (a few ms after its last sample).
+
+    Parameters
+    ----------
+    flight : Flight
+    path : str or pathlib.Path
+        The file to write.
+    start : str, optional
+        The date-time of the first sample (``StartTime:``).
+    batch : int, optional
+        Samples a stamp of the PC's clock covers.
+
+    Returns
+    -------
+    pathlib.Path
     """
     path = Path(path)
     origin = datetime.fromisoformat(start).replace(tzinfo=UTC)
