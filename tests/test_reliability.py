@@ -14,7 +14,10 @@ from parashock import exceptions as exc
 from parashock.cli import main
 from parashock.data import shipped_functions_path
 from parashock.forward.batch import solve_batch
-from parashock.forward.results import EXTRAPOLATED_FILLING_DISTANCE
+from parashock.forward.results import (
+    EXTRAPOLATED_FILLING_DISTANCE,
+    EXTRAPOLATED_FILLING_TIME,
+)
 from parashock.functions import InputFunctions, read_functions
 from parashock.io.fields import conditions_from_fields
 from parashock.options import ModelOptions
@@ -58,7 +61,8 @@ def test_batch_marks_a_peak_at_snatch_and_a_long_fill():
         )
         beyond = distance > EXTRAPOLATED_FILLING_DISTANCE
         at_snatch = batch.status(k) == "extrapolated: peak at snatch"
-        assert beyond == ("beyond" in batch.status(k)) or at_snatch
+        long = batch.filling_time[k] > EXTRAPOLATED_FILLING_TIME
+        assert (beyond or long) == ("beyond" in batch.status(k)) or at_snatch
 
 
 def test_a_result_that_is_not_finite_and_positive_is_a_failure():
@@ -85,7 +89,7 @@ def test_predict_prints_the_mark_and_json_carries_it(capsys):
             "--snatch-velocity", "225 ft/s", "--altitude", "6075 ft"]  # fmt: skip
     assert main([*argv, "--filling-time", "30 s", "--json"]) == 0
     status = json.loads(capsys.readouterr().out)["status"]
-    assert status.startswith("extrapolated: t_f = 30 s beyond 40 D0/v_s")
+    assert status.startswith("extrapolated: t_f = 30 s beyond 20 D0/v_s")
     assert main([*argv, "--filling-time", "30 s"]) == 0
     assert "status                 extrapolated" in capsys.readouterr().out
     assert main([*argv, "--json"]) == 0

@@ -1541,8 +1541,16 @@ def _prediction_interval(calibration, conditions, options, level, imposed, args)
             "the residuals are of the single-body model with t_f from continuity, "
             "not of this prediction"
         )
+    import numpy as np
+
     bounds = calibration.intervals([conditions], level, options)
-    return {key: (float(lo[0]), float(hi[0])) for key, (lo, hi) in bounds.items()}, None
+    out = {key: (float(lo[0]), float(hi[0])) for key, (lo, hi) in bounds.items()}
+    if not all(np.isfinite(b).all() and 0 < b[0] <= b[1] for b in out.values()):
+        return None, (
+            f"the table's {len(calibration.test_ids)} calibration tests are too few for "
+            f"a {level:g} interval (or a fold's prediction failed)"
+        )
+    return out, None
 
 
 def _history_band(functions, conditions, options, imposed, lines):

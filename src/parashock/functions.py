@@ -116,6 +116,10 @@ AREA_RATIO_MAX = 3.0
 """The largest area ratio Sp/Sp_max a table may hold: an overinflation beyond three
 times the full-open area is no canopy's. [-]"""
 
+AREA_MONOTONE_TOLERANCE = 1e-9
+"""A function table's area ratio never falls by more than this fraction from one
+grid point to the next (the derived tables' areas grow monotonically to 1). [-]"""
+
 INFLOW_RATIO_MAX = 100.0
 """The largest magnitude of the inflow ratio a table may hold (the derived tables lie
 within 0 to 1). [-]"""
@@ -338,6 +342,16 @@ def parse_functions(text: str, source: str | None = None) -> InputFunctions:
 
 
 def _from_frame(frame: pd.DataFrame, metadata: dict, source) -> InputFunctions:
+    area = frame["area_ratio"].to_numpy()
+    falls = np.flatnonzero(np.diff(area) < -AREA_MONOTONE_TOLERANCE * np.abs(area[1:]))
+    if falls.size:
+        k = int(falls[0]) + 1
+        raise FunctionTableError(
+            f"expected an area ratio that never falls, found {area[k]:g} after "
+            f"{area[k - 1]:g} at T = {frame['T'].iloc[k]:g}",
+            source=source,
+            field="area_ratio",
+        )
     extra = frame[[c for c in frame.columns if c not in _REQUIRED]].reset_index(drop=True)
     return InputFunctions(
         frame["T"].to_numpy(),

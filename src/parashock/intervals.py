@@ -68,6 +68,10 @@ QUANTITIES = ("max_force", "filling_time", "peak_time")
 
 _PREFIX = "fold_"
 
+RESIDUAL_LIMIT = 20.0
+"""The largest |ln(measured / predicted)| a table's residuals may hold (a factor of
+5e8): beyond, the table is damaged. [-]"""
+
 
 def check_level(level: float) -> float:
     """The interval's level, a number in (0, 1)."""
@@ -256,7 +260,11 @@ class Calibration:
         return len(self.folds)
 
     def intervals(self, conditions, level: float = 0.9, options=None) -> dict:
-        """CV+ intervals of each case, per quantity: ``{q: (low, high)}`` (SI)."""
+        """CV+ intervals of each case, per quantity: ``{q: (low, high)}`` (SI).
+
+        NaN where the calibration holds too few tests for the level (or a fold's
+        prediction failed).
+        """
         check_level(level)
         predictions = _predict(self.folds, list(conditions), self.mode, options)
         out = {}
@@ -264,7 +272,11 @@ class Calibration:
             with np.errstate(divide="ignore", invalid="ignore"):
                 centres = np.log(predictions[q][self.fold_of])
             low, high = cv_plus_bounds(centres, self.residuals[q], level)
-            out[q] = (np.exp(low), np.exp(high))
+            # too few tests for the level: no interval (NaN), never [0, inf]
+            with np.errstate(over="ignore", invalid="ignore"):
+                low = np.where(np.isfinite(low), np.exp(low), np.nan)
+                high = np.where(np.isfinite(high), np.exp(high), np.nan)
+            out[q] = (low, high)
         return out
 
     # ------------------------------------------------------------ in a table
@@ -327,6 +339,14 @@ class Calibration:
                 if values.shape != (len(tests),):
                     raise ValueError(
                         f"{values.size} residuals of {q} for {len(tests)} tests"
+                    )
+                given = values[np.isfinite(values)]
+                if given.size == 0:
+                    raise ValueError(f"no residual of {q}")
+                if np.any(np.abs(given) > RESIDUAL_LIMIT):
+                    raise ValueError(
+                        f"a residual of {q} beyond +-{RESIDUAL_LIMIT:g} (a prediction off "
+                        f"by a factor of e^{RESIDUAL_LIMIT:g})"
                     )
             return cls(
                 record["mode"], record["method"], record["by"], folds, fold_of,

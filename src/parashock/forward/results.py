@@ -16,6 +16,7 @@ __all__ = [
     "BatchResult",
     "HISTORY_COLUMNS",
     "EXTRAPOLATED_FILLING_DISTANCE",
+    "EXTRAPOLATED_FILLING_TIME",
     "extrapolation_note",
     "history_columns",
 ]
@@ -107,9 +108,13 @@ class ForwardResult:
         return np.interp(t, h["t"], h["force"], left=np.nan, right=np.nan)
 
 
-EXTRAPOLATED_FILLING_DISTANCE = 40.0
-"""A filling time beyond this many D0/v_s (five times Knacke's filling distance of
-solid flat canopies, 8) lies outside anything the functions were derived from. [-]"""
+EXTRAPOLATED_FILLING_DISTANCE = 20.0
+"""A filling time beyond this many D0/v_s (2.5 times Knacke's filling distance of
+solid flat canopies, 8; the shipped tests lie at 6-9)... [-]"""
+
+EXTRAPOLATED_FILLING_TIME = 60.0
+"""...or beyond this long (ten times the longest fill of the shipped tests, 6 s) lies
+outside anything the functions were derived from. [s]"""
 
 
 def extrapolation_note(conditions, peak_time: float, filling_time: float) -> str | None:
@@ -117,9 +122,10 @@ def extrapolation_note(conditions, peak_time: float, filling_time: float) -> str
 
     ``extrapolated: peak at snatch``: the force peaks at t = 0, the drag of the
     stretched-out canopy above any opening peak (a lightly loaded large canopy at high
-    speed). ``extrapolated: t_f = ... beyond 40 D0/v_s``: a filling time past
-    :data:`EXTRAPOLATED_FILLING_DISTANCE` nominal diameters of travel. The physics is
-    kept; the result is marked.
+    speed). ``extrapolated: t_f = ... beyond 20 D0/v_s`` (or ``beyond 60 s``): a
+    filling time past :data:`EXTRAPOLATED_FILLING_DISTANCE` nominal diameters of
+    travel, or :data:`EXTRAPOLATED_FILLING_TIME`. The physics is kept; the result is
+    marked.
 
     Parameters
     ----------
@@ -129,15 +135,17 @@ def extrapolation_note(conditions, peak_time: float, filling_time: float) -> str
     """
     if peak_time <= 1e-9 * filling_time:
         return "extrapolated: peak at snatch"
-    limit = (
-        EXTRAPOLATED_FILLING_DISTANCE
-        * conditions.nominal_diameter
-        / (conditions.snatch_velocity)
-    )
+    limit = EXTRAPOLATED_FILLING_DISTANCE * conditions.nominal_diameter
+    limit /= conditions.snatch_velocity
     if filling_time > limit:
         return (
             f"extrapolated: t_f = {filling_time:.3g} s beyond "
             f"{EXTRAPOLATED_FILLING_DISTANCE:g} D0/v_s ({limit:.3g} s)"
+        )
+    if filling_time > EXTRAPOLATED_FILLING_TIME:
+        return (
+            f"extrapolated: t_f = {filling_time:.3g} s beyond "
+            f"{EXTRAPOLATED_FILLING_TIME:g} s"
         )
     return None
 
@@ -161,7 +169,7 @@ class BatchResult:
     info : dict
     extrapolated : dict of int to str
         Case index -> why its result lies outside the model's range
-        (``extrapolated: peak at snatch``, ``extrapolated: t_f = ... beyond 40
+        (``extrapolated: peak at snatch``, ``extrapolated: t_f = ... beyond 20
         D0/v_s``); the result stands, marked.
     """
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from parashock.exceptions import MissingFieldError, OptionsError, UnitError
+from parashock.exceptions import MissingFieldError, OptionsError, UnitError, ValueRangeError
 from parashock.ingest.logs import RawTable, fold_name, read_log
 from parashock.ingest.timebase import TIME_NAMES, _increasing, parse_rate
 from parashock.units import parse_unit, to_si
@@ -142,6 +142,21 @@ def read_film(path, *, frame_rate=None, frame_zero: float = 0.0) -> Film:
             field="projected_area",
         )
     keep = np.isfinite(values)
+    with np.errstate(over="ignore", invalid="ignore"):
+        si = (
+            to_si(values, unit, "area")
+            if kind == "projected_area"
+            else np.pi * to_si(values, unit, "length") ** 2 / 4
+        )
+    wild = keep & ~(np.abs(si) <= 1e10)  # the records' limit, m^2
+    if wild.any():
+        k = int(np.argmax(wild))
+        raise ValueRangeError(
+            f"expected a reading finite in SI, found {values[k]!r} {unit}",
+            source=table.source,
+            line=int(table.lines[k]),
+            field=kind,
+        )
     return Film(
         time[keep],
         values[keep],

@@ -363,8 +363,26 @@ def _preamble(lines: list[str], end: int) -> dict[str, str]:
     return out
 
 
+def _check_finite(values: np.ndarray, name: str, lines, source: str) -> None:
+    """A number of a log is finite ('inf', '1e400' are damage): a named error."""
+    bad = np.isinf(values)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise TableError(
+            f"expected a finite number, found {values[k]!r}",
+            source=source,
+            line=None if lines is None else int(lines[k]),
+            field=name,
+        )
+
+
 def _columns_from_frame(
-    frame: pd.DataFrame, labels, unit_cells, source, units_line: int | None = None
+    frame: pd.DataFrame,
+    labels,
+    unit_cells,
+    source,
+    units_line: int | None = None,
+    lines=None,
 ) -> dict:
     """Name the frame's columns, drop the empty ones, keep numbers as floats."""
     columns: dict[str, RawColumn] = {}
@@ -388,6 +406,7 @@ def _columns_from_frame(
         values = series.to_numpy()
         if values.dtype.kind in "iuf":
             values = values.astype(float)
+            _check_finite(values, name, lines, source)
         else:
             values = np.array(["" if _missing(v) else str(v) for v in values], dtype=object)
         where = f"units row (line {units_line})" if from_row and units_line else "header"
@@ -442,7 +461,12 @@ def _read_text(path: Path) -> RawTable:
     frame, line_numbers = frame[~blank].reset_index(drop=True), line_numbers[~blank]
     frame = frame.apply(lambda s: _numeric_or_text(s, decimal))
     columns = _columns_from_frame(
-        frame, labels, unit_cells, source, units + 1 if units is not None else None
+        frame,
+        labels,
+        unit_cells,
+        source,
+        units + 1 if units is not None else None,
+        line_numbers,
     )
     preamble = _preamble(lines, header if header is not None else first)
     return RawTable(source, columns, line_numbers, preamble, "line")
@@ -488,9 +512,16 @@ def _read_workbook(path: Path, sheet: str | None) -> RawTable:
             field="--sheet",
         )
     name = sheet if sheet is not None else names[0]
-    frame = pd.read_excel(
-        path, sheet_name=name, header=None, dtype=object, engine="openpyxl"
-    )
+    try:
+        frame = pd.read_excel(
+            path, sheet_name=name, header=None, dtype=object, engine="openpyxl"
+        )
+    except Exception as exc:  # openpyxl and the XML parser raise several kinds
+        raise FileFormatError(
+            f"expected an .xlsx workbook, found a sheet it cannot read "
+            f"({exc.__class__.__name__})",
+            source=source,
+        ) from None
     cells = [
         ["" if _missing(v) else _cell_text(v) for v in row]
         for row in frame.itertuples(index=False)
@@ -512,7 +543,12 @@ def _read_workbook(path: Path, sheet: str | None) -> RawTable:
         )
     )
     columns = _columns_from_frame(
-        body, labels, unit_cells, source, units + 1 if units is not None else None
+        body,
+        labels,
+        unit_cells,
+        source,
+        units + 1 if units is not None else None,
+        line_numbers,
     )
     preamble = _preamble(
         [",".join(r) for r in cells], header if header is not None else first
@@ -563,13 +599,18 @@ def _quiet_nptdms():
 
     @contextlib.contextmanager
     def quiet():
-        logger = logging.getLogger("nptdms")
-        disabled = logger.disabled
-        logger.disabled = True
+        names = ["nptdms", "nptdms.reader", "nptdms.tdms", "nptdms.tdms_segment"]
+        names += [n for n in logging.root.manager.loggerDict if n.startswith("nptdms")]
+        loggers = [logging.getLogger(n) for n in dict.fromkeys(names)]
+        before = [(x.disabled, x.level) for x in loggers]
+        for logger in loggers:
+            logger.disabled = True
+            logger.setLevel(logging.CRITICAL + 1)
         try:
             yield
         finally:
-            logger.disabled = disabled
+            for logger, (disabled, level) in zip(loggers, before, strict=True):
+                logger.disabled, logger.level = disabled, level
 
     return quiet()
 
@@ -587,6 +628,7 @@ def _tdms_table(tdms, source: str) -> RawTable:
                 continue  # channels at another rate: not this table's
             unit = channel.properties.get("unit_string") or None
             name = f"{group.name}/{channel.name}"
+            _check_finite(data, name, np.arange(1, data.size + 1), source)
             columns[name] = RawColumn(name, unit, data, "channel properties")
             if time is None and "wf_increment" in channel.properties:
                 time = channel.time_track()

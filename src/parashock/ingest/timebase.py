@@ -492,6 +492,25 @@ def _seconds_and_index(table, seconds_name, index_name, rate) -> Clock:
             source=table.source,
             field=seconds_name,
         )
+    if whole_column.unit is not None:
+        try:
+            unit = parse_unit(
+                whole_column.unit, "time", field=seconds_name, source=table.source
+            )
+        except InputError as exc:
+            raise UnitError(
+                f"{exc.message} (the whole seconds beside the counter '{index_name}', "
+                f"from the {whole_column.unit_source})",
+                source=table.source,
+                field=seconds_name,
+            ) from None
+        if float(to_si(1.0, unit, "time")) != 1.0:
+            raise UnitError(
+                f"expected whole seconds (s) beside the counter '{index_name}', found "
+                f"'{whole_column.unit}'",
+                source=table.source,
+                field=seconds_name,
+            )
     whole = table.numbers(whole_column)
     index = table.numbers(index_column)
     finite = np.isfinite(index) & np.isfinite(whole)

@@ -154,6 +154,12 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
                 f"expected a parashock dataset layout, found a broken group ({exc})",
                 source=source,
             ) from None
+        except (OSError, RuntimeError) as exc:  # h5py on a damaged file
+            raise FileFormatError(
+                f"expected a readable HDF5 file, found a damaged one "
+                f"({exc.__class__.__name__}: {exc})",
+                source=source,
+            ) from None
     return records, matrices
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import math
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -454,6 +455,12 @@ def _record(header, header_lines, table, units, labels, source, table_line):
     return record
 
 
+SAMPLE_LIMITS = {"force": 1e15, "projected_area": 1e10}
+"""The largest magnitude of a record's samples in SI (N, m^2): the header's hard
+limits (:data:`~parashock.io.fields.HARD_LIMITS`) carried to the samples, so that no
+square of them overflows in the fits."""
+
+
 def _check_finite_si(record: TestRecord, labels, table_line: int, source) -> None:
     """Every sample finite in SI.
 
@@ -464,13 +471,15 @@ def _check_finite_si(record: TestRecord, labels, table_line: int, source) -> Non
         data = record.data
     for name in data.columns:
         values = data[name].to_numpy(dtype=float)
-        bad = np.flatnonzero(np.isinf(values))
+        limit = SAMPLE_LIMITS.get(name, np.inf)
+        bad = np.flatnonzero(np.isinf(values) | (np.abs(values) > limit))
         if bad.size:
             k = int(bad[0])
             column = name if name in record.table else "projected_diameter"
+            what = "not finite in SI" if np.isinf(values[k]) else f"beyond {limit:g} in SI"
             raise ValueRangeError(
                 f"expected a finite value, found {float(record.table[column].iloc[k])!r} "
-                f"{record.units.get(column, '')} (not finite in SI)",
+                f"{record.units.get(column, '')} ({what})",
                 source=source,
                 line=table_line + 1 + k,
                 field=labels.get(column, column),
@@ -553,6 +562,18 @@ def _numeric_body(raw: bytes, offset: int, width: int) -> np.ndarray | None:
     buffer = io.BytesIO(raw)
     buffer.seek(offset)
     array = np.empty((raw.count(b"\n", offset) + 1, width))  # rows at most
+    try:
+        with warnings.catch_warnings():
+            # a row of another width: pandas warns and pads; the line-by-line parser
+            # names the line instead
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            return _read_chunks(buffer, width, array, raw, offset)
+    except (ValueError, pd.errors.ParserError, pd.errors.ParserWarning):
+        return None
+
+
+def _read_chunks(buffer, width: int, array: np.ndarray, raw: bytes, offset: int):
+    """The body's rows into ``array``, chunk by chunk, or None where not regular."""
     rows = 0
     try:
         with pd.read_csv(
