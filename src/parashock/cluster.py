@@ -38,7 +38,7 @@ def local_cluster(workers: int):
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: never a clash with a running one
             silence_logs=50,
         )
 

@@ -199,11 +199,6 @@ def fit_force(
     if not keep.all():
         t, f = t[keep], f[keep]
     n = t.size
-    if n and not np.max(f) > 0:
-        raise ExtractionError(
-            "expected a riser force that rises above zero during the fill, found its "
-            f"largest sample {float(np.max(f)):g} N: no opening to extract"
-        )
     if domain is None:
         domain = (float(t.min()), float(t.max())) if n else (0.0, 1.0)
     if isinstance(degree, int | np.integer):

@@ -214,6 +214,13 @@ def _fit_force_history(record: TestRecord, tf: float, degree, max_degree) -> For
         )
     T_force = t_force[before:] / tf
     end = int(np.searchsorted(T_force, 1.0 + 1e-12, side="right"))
+    fill = f_force[before : before + end]
+    if fill.size and not np.max(fill) > 0:
+        raise ExtractionError(
+            f"{_label(record)}: expected a riser force that rises above zero during the "
+            f"fill, found its largest sample {float(np.max(fill)):g} (in N): no opening "
+            "to extract"
+        )
     try:
         return fit_force(
             T_force[:end],
