@@ -84,6 +84,14 @@ def _check_against_truth(result, flight, k=0):
     assert 0 < result.pre_trigger_rows <= PRE_TRIGGER_MARGIN * flight.rate + 7
 
 
+def _imported(flight, record, path):
+    """The flight written as a serial IMU's log at ``path``, imported with the sheet of
+    ``record`` (as a vertical drop)."""
+    log = write_serial_imu(flight, path)
+    sheet = _sheet(path.parent, record)
+    return import_test(log, conditions=sheet, acceleration_column=AXES_IMU, details=True)
+
+
 # ------------------------------------------------------------------------ dialects
 
 
@@ -223,22 +231,14 @@ def test_landing_and_handling_spikes_larger_than_the_opening_are_not_openings(
     # the 28 ft opening peaks at 11 g; the handling spikes reach 14 g, the landing 15 g
     flight = simulate_flight(records[0], seed=5, handling_peak=14.0, handling_spikes=4)
     assert flight.truth[: int(4 * flight.rate)].max() > 11.1
-    log = write_serial_imu(flight, tmp_path / "spiky.txt")
-    result = import_test(
-        log, conditions=_sheet(tmp_path, records[0]), acceleration_column=AXES_IMU,
-        details=True,
-    )  # fmt: skip
+    result = _imported(flight, records[0], tmp_path / "spiky.txt")
     assert len(result.log.events) == 1
     _check_against_truth(result, flight)
 
 
 def test_a_log_that_starts_in_free_fall(records, tmp_path):
     flight = simulate_flight(records[1], seed=6, start_in_free_fall=True, free_fall=1.5)
-    log = write_serial_imu(flight, tmp_path / "falling.txt")
-    result = import_test(
-        log, conditions=_sheet(tmp_path, records[1]), acceleration_column=AXES_IMU,
-        details=True,
-    )  # fmt: skip
+    result = _imported(flight, records[1], tmp_path / "falling.txt")
     _check_against_truth(result, flight)
 
 
@@ -530,11 +530,7 @@ def test_a_waking_sensor_and_a_dropout_on_the_ground_are_no_openings(records, tm
     ground = (flight.time > 1.0) & (flight.time < 1.3)
     f[ground] = 0.0  # 0.3 s of a dropout, then handling on the ground
     flight.specific_force = f
-    log = write_serial_imu(flight, tmp_path / "glitches.txt")
-    result = import_test(
-        log, conditions=_sheet(tmp_path, records[0]), acceleration_column=AXES_IMU,
-        details=True,
-    )  # fmt: skip
+    result = _imported(flight, records[0], tmp_path / "glitches.txt")
     assert len(result.log.events) == 1
     _check_against_truth(result, flight)
 
@@ -543,11 +539,7 @@ def test_a_longer_free_fall(records, tmp_path):
     # 3.5 s from rest at 55 m/s terminal speed: the load's drag reads 0.36 g at line
     # stretch, still below the low level (half the weight)
     flight = simulate_flight(records[0], seed=16, free_fall=3.5)
-    log = write_serial_imu(flight, tmp_path / "long-fall.txt")
-    result = import_test(
-        log, conditions=_sheet(tmp_path, records[0]), acceleration_column=AXES_IMU,
-        details=True,
-    )  # fmt: skip
+    result = _imported(flight, records[0], tmp_path / "long-fall.txt")
     _check_against_truth(result, flight)
 
 

@@ -230,7 +230,7 @@ def test_quasi_random_samplings_fill_the_strata(tmp_path, sampling):
     ("body", "word"),
     [
         ('[vary.snatch_velocity]\ndistribution = "gamma"\n', "gamma"),
-        ('[vary.suspended_weight]\ndistribution = "normal"\nstd = "-3 lbf"\n', ">= 0"),
+        ('[vary.suspended_weight]\ndistribution = "normal"\nstd = "-3 lbf"\n', "> 0"),
         ('[vary.colour]\ndistribution = "uniform"\nlow = 1\nhigh = 2\n', "colour"),
         ('[vary.snatch_velocity]\ndistribution = "uniform"\nlow = "3 ft"\nhigh = "4 ft"\n',
          "velocity"),

@@ -228,6 +228,10 @@ def _run_convert(args) -> int:
     from parashock.io import read_dataset, write_dataset
 
     dataset = read_dataset(args.dataset)
+    if not dataset.records and not dataset.matrices:
+        raise UsageError(
+            f"expected records or test matrices in {', '.join(args.dataset)}, found none"
+        )
     written = write_dataset(dataset, Path(args.out))
     records = _count(len(dataset.records), "record")
     matrices = _count(len(dataset.matrices), "test matrix", "test matrices")

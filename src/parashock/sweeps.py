@@ -217,10 +217,10 @@ def _distribution(key: str, table, nominal: dict, source) -> Distribution:
 
 def _check_parameters(kind, p, source, where) -> None:
     bad = None
-    if kind == "normal" and not p["std"] >= 0:
-        bad = f"a standard deviation >= 0, found {p['std']:g}"
-    elif kind == "lognormal" and not (p["sigma"] >= 0 and p["median"] > 0):
-        bad = "sigma >= 0 and a positive median"
+    if kind == "normal" and not p["std"] > 0:
+        bad = f"a standard deviation > 0 (a constant goes in [nominal]), found {p['std']:g}"
+    elif kind == "lognormal" and not (p["sigma"] > 0 and p["median"] > 0):
+        bad = "sigma > 0 (a constant goes in [nominal]) and a positive median"
     elif kind == "uniform" and not p["high"] > p["low"]:
         bad = "high > low"
     elif kind == "triangular" and not p["low"] <= p["mode"] <= p["high"] > p["low"]:

@@ -229,7 +229,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _moving_mean(values: np.ndarray, width: int) -> np.ndarray:
-    if width <= 1:
+    if width <= 1 or values.size == 0:
         return values
     kernel = np.ones(width) / width
     padded = np.pad(values, (width // 2, width - 1 - width // 2), mode="edge")

@@ -223,7 +223,14 @@ def _measured_force(table, column, force_unit, force_scale) -> tuple[np.ndarray,
         number, scale_unit = parse_number_and_unit(
             str(force_scale), "force", field="--force-scale"
         )
-        return values * number, scale_unit
+        with np.errstate(over="ignore", invalid="ignore"):
+            scaled = values * number
+        if not np.isfinite(scaled[np.isfinite(values)]).all():
+            raise OptionsError(
+                f"--force-scale {force_scale}: the readings of '{column.name}' times it "
+                f"overflow in {table.source}"
+            )
+        return scaled, scale_unit
     if unit is not None and unit.strip().lower() in _COUNT_UNITS:
         raise UnitError(
             f"expected a force unit, found '{unit}': give --force-scale (force per "
@@ -288,7 +295,8 @@ def _axes(table: RawTable, spec: str, unit_option) -> tuple[list[np.ndarray], li
                 source=table.source,
                 field=column.name,
             )
-        values = table.numbers(column) * ACCELERATION_UNITS[key]
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = table.numbers(column) * ACCELERATION_UNITS[key]
         wild = np.abs(values) > ACCELERATION_LIMIT * STANDARD_GRAVITY
         if wild.any():
             k = int(np.argmax(wild))

@@ -631,7 +631,16 @@ def _tdms_table(tdms, source: str) -> RawTable:
             _check_finite(data, name, np.arange(1, data.size + 1), source)
             columns[name] = RawColumn(name, unit, data, "channel properties")
             if time is None and "wf_increment" in channel.properties:
-                time = channel.time_track()
+                with np.errstate(all="ignore"):
+                    time = np.asarray(channel.time_track(), dtype=float)
+                if not np.isfinite(time).all():
+                    raise TableError(
+                        "expected a finite time base (wf_increment, wf_start_offset), "
+                        f"found {channel.properties.get('wf_increment')!r}, "
+                        f"{channel.properties.get('wf_start_offset')!r}",
+                        source=source,
+                        field=name,
+                    )
     if not columns:
         raise TableError("expected channels of samples, found none", source=source)
     return RawTable(source, columns, np.arange(1, length + 1), {}, "sample", time)

@@ -420,12 +420,26 @@ def _one_clock(table: RawTable, column, start) -> Clock | None:
     )
 
 
+EPOCH_LIMIT = 9.2e9
+"""The latest Unix time a clock may read (the year 2261, where 64-bit nanosecond
+time stamps end): a later one is no clock of a test. [s]"""
+
+
 def _epoch(clock: Clock, table: RawTable) -> Clock:
-    """An epoch clock made relative to its first sample."""
+    """An epoch clock made relative to its first sample; any clock's span checked."""
     first = float(clock.time[0]) if clock.time.size else 0.0
+    if first > EPOCH_LIMIT:
+        raise TableError(
+            f"expected a clock of seconds (or Unix time up to {EPOCH_LIMIT:g} s), found "
+            f"{first:.4g} s (is the clock's unit right?)",
+            source=table.source,
+            line=int(table.lines[0]) if len(table.lines) else None,
+            field=clock.name,
+        )
     if first > EPOCH_THRESHOLD:
         clock.epoch = first
         clock.time = clock.time - first
+    _increasing(clock.time, table, clock.name)  # finite, within LOG_SPAN_LIMIT
     return clock
 
 
@@ -620,8 +634,29 @@ def _first_unparsed(values) -> int:
     return int(np.argmax(bad)) if bad.any() else 0
 
 
+LOG_SPAN_LIMIT = 1e7
+"""The longest a log may last on its own clock (115 days; a Unix-time clock is made
+relative first): a longer one is a clock in the wrong unit. [s]"""
+
+
 def _increasing(t: np.ndarray, table: RawTable, name: str) -> np.ndarray:
-    steps = np.diff(t)
+    if not np.isfinite(t).all():
+        k = int(np.argmax(~np.isfinite(t)))
+        raise TableError(
+            f"expected a finite time, found {t[k]!r}",
+            source=table.source,
+            line=int(table.lines[k]) if k < len(table.lines) else None,
+            field=name,
+        )
+    if t.size and float(t[-1] - t[0]) > LOG_SPAN_LIMIT:
+        raise TableError(
+            f"expected a log of at most {LOG_SPAN_LIMIT:g} s on its clock, found one of "
+            f"{float(t[-1] - t[0]):.4g} s (is the clock's unit right?)",
+            source=table.source,
+            field=name,
+        )
+    with np.errstate(over="ignore", invalid="ignore"):
+        steps = np.diff(t)
     if np.any(~(steps > 0)):
         k = int(np.argmax(~(steps > 0))) + 1
         raise TableError(

@@ -133,33 +133,39 @@ def read_hdf5(path) -> tuple[list[TestRecord], list[TestMatrix]]:
         raise FileFormatError(
             f"expected a readable HDF5 file, found: {exc}", source=source
         ) from None
-    with h5:
-        fmt = _attr_text(h5.attrs.get("format", ""))
-        if fmt != HDF5_MAGIC:
-            raise FileFormatError(
-                f"expected the attribute format = '{HDF5_MAGIC}', found '{fmt}'",
-                source=source,
-            )
-        try:
-            records = [
-                _read_record(h5["records"][name], f"{source}:/records/{name}")
-                for name in sorted(h5.get("records", {}))
-            ]
-            matrices = [
-                _read_matrix(h5["matrices"][name], f"{source}:/matrices/{name}")
-                for name in sorted(h5.get("matrices", {}))
-            ]
-        except (KeyError, ValueError, TypeError) as exc:
-            raise FileFormatError(
-                f"expected a parashock dataset layout, found a broken group ({exc})",
-                source=source,
-            ) from None
-        except (OSError, RuntimeError) as exc:  # h5py on a damaged file
-            raise FileFormatError(
-                f"expected a readable HDF5 file, found a damaged one "
-                f"({exc.__class__.__name__}: {exc})",
-                source=source,
-            ) from None
+    try:
+        with h5:
+            records, matrices = _read_groups(h5, source)
+    except (OSError, RuntimeError) as exc:  # h5py on a damaged file
+        raise FileFormatError(
+            f"expected a readable HDF5 file, found a damaged one "
+            f"({exc.__class__.__name__}: {exc})",
+            source=source,
+        ) from None
+    return records, matrices
+
+
+def _read_groups(h5, source: str):
+    fmt = _attr_text(h5.attrs.get("format", ""))
+    if fmt != HDF5_MAGIC:
+        raise FileFormatError(
+            f"expected the attribute format = '{HDF5_MAGIC}', found '{fmt}'",
+            source=source,
+        )
+    try:
+        records = [
+            _read_record(h5["records"][name], f"{source}:/records/{name}")
+            for name in sorted(h5.get("records", {}))
+        ]
+        matrices = [
+            _read_matrix(h5["matrices"][name], f"{source}:/matrices/{name}")
+            for name in sorted(h5.get("matrices", {}))
+        ]
+    except (KeyError, ValueError, TypeError) as exc:
+        raise FileFormatError(
+            f"expected a parashock dataset layout, found a broken group ({exc})",
+            source=source,
+        ) from None
     return records, matrices
 
 
@@ -185,7 +191,16 @@ def _read_record(group, where: str) -> TestRecord:
     table = pd.DataFrame({c: np.asarray(group[c][()], dtype=float) for c, _, _ in columns})
     units = {c: u for c, _, u in columns}
     labels = {c: label for c, label, _ in columns}
-    return TestRecord.from_parts(header, table, units, labels, source=where)
+    from parashock.io.record_csv import check_record_samples
+
+    if "time" not in table:
+        raise FileFormatError("expected a 'time' dataset, found none", source=where)
+    # the samples held to the CSV reader's rules: time finite and increasing, areas
+    # not negative, every value finite in SI and within the samples' limits
+    check_record_samples(table, units, labels, where)
+    record = TestRecord.from_parts(header, table, units, labels, source=where)
+    check_record_samples(record, units, labels, where)
+    return record
 
 
 def _read_matrix(group, where: str) -> TestMatrix:

@@ -461,7 +461,34 @@ limits (:data:`~parashock.io.fields.HARD_LIMITS`) carried to the samples, so tha
 square of them overflows in the fits."""
 
 
-def _check_finite_si(record: TestRecord, labels, table_line: int, source) -> None:
+def check_record_samples(item, units, labels, source) -> None:
+    """A table (or record) read from elsewhere than CSV, held to the CSV reader's rules.
+
+    Given a DataFrame: time present, finite and strictly increasing, no NaN where a
+    value is needed, projected areas and diameters not negative. Given a record:
+    every sample finite in SI and within :data:`SAMPLE_LIMITS`. Raises a named
+    :class:`~parashock.exceptions.InputError`.
+    """
+    if isinstance(item, TestRecord):
+        _check_finite_si(item, labels, 0, source, lines=False)
+        return
+    canon = list(item.columns)
+    array = item.to_numpy(dtype=float)
+    time = array[:, canon.index("time")]
+    if not np.isfinite(time).all():
+        k = int(np.argmax(~np.isfinite(time)))
+        raise TableError(
+            f"expected a finite time in every row, found {time[k]!r}",
+            source=source,
+            field=labels.get("time", "time"),
+        )
+    with np.errstate(all="ignore"):
+        _check_samples(array, canon, labels, list(range(1, len(time) + 1)), source)
+
+
+def _check_finite_si(
+    record: TestRecord, labels, table_line: int, source, lines: bool = True
+) -> None:
     """Every sample finite in SI.
 
     A finite number written in its unit can overflow (``1e308 lbf``), and the model
@@ -479,9 +506,10 @@ def _check_finite_si(record: TestRecord, labels, table_line: int, source) -> Non
             what = "not finite in SI" if np.isinf(values[k]) else f"beyond {limit:g} in SI"
             raise ValueRangeError(
                 f"expected a finite value, found {float(record.table[column].iloc[k])!r} "
-                f"{record.units.get(column, '')} ({what})",
+                f"{record.units.get(column, '')} ({what})"
+                + ("" if lines else f" in row {k + 1}"),
                 source=source,
-                line=table_line + 1 + k,
+                line=table_line + 1 + k if lines else None,
                 field=labels.get(column, column),
             )
 
