@@ -69,7 +69,7 @@ QUANTITIES = ("max_force", "filling_time", "peak_time")
 _PREFIX = "fold_"
 
 RESIDUAL_LIMIT = 20.0
-"""The largest |ln(measured / predicted)| a table's residuals may hold (a factor of
+"""The largest ``|ln(measured / predicted)|`` a table's residuals may hold (a factor of
 5e8): beyond, the table is damaged. [-]"""
 
 
