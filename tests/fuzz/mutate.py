@@ -646,7 +646,8 @@ def mutate_channels(channels: list[dict], seed) -> tuple[list[dict], list[str]]:
             c["data"] = data[:n]
             ops.append(f"{c['name']}: {n} samples kept")
         elif how == "scale":
-            c["data"] = data * rng.choice((1e300, -1.0, 0.0, 1e-300))
+            with np.errstate(all="ignore"):  # inf times 0 is the mutant's business
+                c["data"] = data * rng.choice((1e300, -1.0, 0.0, 1e-300))
             ops.append(f"{c['name']}: scaled")
         elif how == "unit":
             new = rng.choice((*UNIT_SWAPS, None))
@@ -709,7 +710,9 @@ def mutate_h5(path, seed) -> list[str]:
                 value = g.attrs[name]
                 text = value.decode() if isinstance(value, bytes) else str(value)
                 mutant = mutate(_encode(text), f"{seed}:{len(ops)}")
-                g.attrs[name] = _decode(mutant.data).encode("utf-8", "replace")
+                # HDF5 strings hold no NUL: such a byte becomes a question mark
+                text = _decode(mutant.data).replace("\x00", "?")
+                g.attrs[name] = text.encode("utf-8", "replace")
                 ops.append(f"{g.name} attribute {name}: {mutant.describe()}")
             else:
                 datasets = [k for k in g if isinstance(g[k], h5py.Dataset)]
