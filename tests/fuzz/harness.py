@@ -31,6 +31,16 @@ import parashock
 from parashock.exceptions import ParashockError, ParashockWarning
 
 REPO = Path(__file__).resolve().parents[2]
+
+#: The inputs the campaigns mutate, where the repository keeps them.
+SYNTH = REPO / "datasets" / "usaf-synthetic"
+REALISTIC = REPO / "datasets" / "usaf-realistic"
+CAMPAIGN = REPO / "datasets" / "raw-campaign"
+FLIGHT = REPO / "datasets" / "whole-flight"
+DATA = REPO / "tests" / "data"
+RAW = DATA / "raw"
+TABLES = REPO / "src" / "parashock" / "data"
+
 PACKAGE = str(Path(parashock.__file__).resolve().parent)
 
 CASE_LIMIT = float(os.environ.get("PARASHOCK_FUZZ_LIMIT", "10"))

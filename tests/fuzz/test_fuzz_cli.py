@@ -30,9 +30,14 @@ from parashock.cli import main
 from parashock.exceptions import ParashockError
 
 from .harness import (
+    CAMPAIGN,
     CASE_LIMIT,
     CLI_LIMIT,
-    REPO,
+    DATA,
+    FLIGHT,
+    RAW,
+    SYNTH,
+    TABLES,
     check_dataset,
     check_functions,
     check_record,
@@ -51,12 +56,6 @@ from .mutate import (
 
 pytestmark = pytest.mark.xdist_group("fuzz-cli")
 
-SYNTH = REPO / "datasets" / "usaf-synthetic"
-CAMPAIGN = REPO / "datasets" / "raw-campaign"
-FLIGHT = REPO / "datasets" / "whole-flight"
-DATA = REPO / "tests" / "data"
-RAW = DATA / "raw"
-TABLES = REPO / "src" / "parashock" / "data"
 
 DATASET = [
     SYNTH / "003ft-2lb-120fps-A.csv",

@@ -27,7 +27,14 @@ from parashock.ingest import import_test, read_manifest, read_test_sheet, scan_l
 from parashock.ingest.logs import read_log
 
 from .harness import (
+    CAMPAIGN,
+    DATA,
+    FLIGHT,
+    RAW,
+    REALISTIC,
     REPO,
+    SYNTH,
+    TABLES,
     check_batch,
     check_conditions,
     check_dataset,
@@ -58,13 +65,6 @@ from .mutate import (
 
 pytestmark = pytest.mark.xdist_group("fuzz-readers")
 
-SYNTH = REPO / "datasets" / "usaf-synthetic"
-REALISTIC = REPO / "datasets" / "usaf-realistic"
-CAMPAIGN = REPO / "datasets" / "raw-campaign"
-FLIGHT = REPO / "datasets" / "whole-flight"
-DATA = REPO / "tests" / "data"
-RAW = DATA / "raw"
-TABLES = REPO / "src" / "parashock" / "data"
 
 RECORDS = [
     SYNTH / "003ft-2lb-120fps-A.csv",
