@@ -739,3 +739,28 @@ def test_a_bad_clock_cell_deep_in_a_log_is_named(tmp_path):
     with pytest.raises(exc.TableError, match="12:46:14.5x0") as info:
         import_test(log, conditions=RAW / "fixture.toml")
     assert info.value.line == 2502
+
+
+def test_film_frames_are_cropped_to_the_event(box, tmp_path):
+    flight, log, sheet = box
+    # frames at 50 fps on the log's clock from before the snatch to the landing
+    frames = np.arange(11.5, 25.0, 0.02)
+    film = tmp_path / "film.csv"
+    film.write_text(
+        "time [s],projected_area [ft^2]\n"
+        + "\n".join(f"{t:.2f},{250 + 0.1 * t:.3f}" for t in frames)
+        + "\n"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", exc.DataWarning)
+        result = import_test(
+            log, film, conditions=sheet, acceleration_column=AXES_BOX, details=True
+        )
+    record = result.record
+    t_area, _ = record.area_trace()
+    t_force, _ = record.force_trace()
+    assert t_area[-1] <= t_force[-1] + 1e-9  # no frame past the crop
+    after = int(np.sum(frames > flight.snatch[0] + t_force[-1] + 1e-9))
+    before = int(np.sum(frames < flight.snatch[0] - 1e-9))
+    assert after > 0 and record.header["frames_after_crop"] == str(after)
+    assert record.header["pre_trigger_frames"] == str(before)
