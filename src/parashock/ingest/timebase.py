@@ -217,7 +217,9 @@ class Clock:
                 return stamp.timestamp() - self.epoch
             if self.origin is not None:
                 given = pd.Series([value], dtype="string")
-                return float(_clock_seconds(given, self.day)[0][0]) - self.origin
+                reading = float(_clock_seconds(given, self.day)[0][0])
+                if np.isfinite(reading):
+                    return reading - self.origin
         except (ValueError, TypeError):
             pass
         raise OptionsError(
@@ -454,7 +456,7 @@ def _rate_ignored(clock: Clock, rate, table: RawTable) -> Clock:
 
 
 def _repeating(table, column, start, rate, others, asked: bool = False) -> Clock:
-    """No clock is strictly increasing: whole seconds with a counter, or an error."""
+    """No clock is strictly increasing: whole seconds with a counter, or the error."""
     index = _find(table, _INDEX_NAMES)
     if column.numeric and index is not None and index != column.name:
         return _epoch(_seconds_and_index(table, column.name, index, rate), table)
@@ -474,22 +476,20 @@ def _repeating(table, column, start, rate, others, asked: bool = False) -> Clock
             if others
             else ""
         )
-    steps = np.diff(values)
-    if np.any(~(steps > 0)):
-        k = int(np.argmax(~(steps > 0))) + 1
-        if column.numeric:
-            found = f"{values[k]:.9g} s after {values[k - 1]:.9g} s"
-        else:
-            found = f"'{column.values[k]}' after '{column.values[k - 1]}'"
-        raise TableError(
-            f"expected strictly increasing time on the clock '{column.name}', found "
-            f"{found}{hint}: choose the clock with --time-column, or give "
-            "--counter-column for a sample counter within whole seconds",
-            source=table.source,
-            line=int(table.lines[k]),
-            field=column.name,
-        )
-    return Clock(values, f"'{column.name}'")  # pragma: no cover - increasing after all
+    # only called for a clock that _one_clock found not strictly increasing
+    k = int(np.argmax(~(np.diff(values) > 0))) + 1
+    if column.numeric:
+        found = f"{values[k]:.9g} s after {values[k - 1]:.9g} s"
+    else:
+        found = f"'{column.values[k]}' after '{column.values[k - 1]}'"
+    raise TableError(
+        f"expected strictly increasing time on the clock '{column.name}', found "
+        f"{found}{hint}: choose the clock with --time-column, or give "
+        "--counter-column for a sample counter within whole seconds",
+        source=table.source,
+        line=int(table.lines[k]),
+        field=column.name,
+    )
 
 
 def _seconds_and_index(table, seconds_name, index_name, rate) -> Clock:
@@ -569,17 +569,23 @@ def _seconds_and_index(table, seconds_name, index_name, rate) -> Clock:
 def _clock_seconds(text: pd.Series, day=None) -> tuple[np.ndarray, object]:
     """Seconds of clock strings since midnight, or of date-times since ``day``.
 
-    ``day`` (returned) is the midnight before the first date-time unless given: the
-    seconds stay small numbers, exact to the microsecond.
+    The first cell decides the kind (date-time or clock); a cell that is no time of
+    that kind comes back NaN, for the caller to name. ``day`` (returned) is the
+    midnight before the first date-time unless given: the seconds stay small
+    numbers, exact to the microsecond. Vectorised: a log of an hour holds millions
+    of cells.
     """
     text = text.str.strip().str.replace(",", ".", regex=False)
-    has_date = text.str.match(r"^\d{4}-\d{2}-\d{2}").fillna(False)
-    if has_date.all():
-        stamps = pd.to_datetime(text, format="ISO8601")
+    dated = text.str.match(r"^\d{4}-\d{2}-\d{2}").fillna(False).to_numpy(dtype=bool)
+    if dated.size and dated[0]:
+        stamps = pd.to_datetime(text.where(dated), format="ISO8601", errors="coerce")
+        if pd.isna(stamps.iloc[0]):
+            return np.full(len(text), np.nan), day
         day = stamps.iloc[0].normalize() if day is None else day
-        return (stamps - day).dt.total_seconds().to_numpy(), day
-    clock = text.where(text.str.count(":") >= 2, "00:" + text)
-    return pd.to_timedelta(clock).dt.total_seconds().to_numpy(), None
+        return (stamps - day).dt.total_seconds().to_numpy(dtype=float), day
+    clock = text.where(text.str.count(":") >= 2, "00:" + text).where(~dated)
+    seconds = pd.to_timedelta(clock, errors="coerce").dt.total_seconds()
+    return seconds.to_numpy(dtype=float), None
 
 
 def _text_times(column, table: RawTable, start):
@@ -589,49 +595,29 @@ def _text_times(column, table: RawTable, start):
     seconds since midnight (or since ``day``).
     """
     text = pd.Series(column.values, dtype="string")
-    try:
-        seconds, day = _clock_seconds(text)
-    except (ValueError, TypeError):
-        bad = _first_unparsed(column.values)
+    seconds, day = _clock_seconds(text)
+    if np.isnan(seconds).any():
+        bad = int(np.argmax(np.isnan(seconds)))
         raise TableError(
             "expected a time (seconds, a clock hh:mm:ss.fff or a date-time), found "
             f"'{column.values[bad]}'",
             source=table.source,
             line=int(table.lines[bad]),
             field=column.name,
-        ) from None
+        )
     if np.all(text.str.match(r"^\s*\d{1,2}:").fillna(False)):
         # a clock past midnight starts again at 0: count the days
         seconds = seconds + 86400.0 * np.cumsum(np.r_[0, np.diff(seconds) < -43200])
     if start is None:
         origin = seconds[0]
     else:
-        try:
-            given = pd.Series([str(start)], dtype="string")
-            origin = float(_clock_seconds(given, day)[0][0])
-        except (ValueError, TypeError):
+        given = pd.Series([str(start)], dtype="string")
+        origin = float(_clock_seconds(given, day)[0][0])
+        if not np.isfinite(origin):
             raise OptionsError(
                 f"--log-start: expected a clock or a date-time, found '{start}'"
-            ) from None
+            )
     return seconds - origin, day, float(origin)
-
-
-def _first_unparsed(values) -> int:
-    """The first cell that is no clock or date-time of the column's kind.
-
-    Vectorised: a log of an hour holds millions of cells. The kind is the first
-    cell's (date-time or clock); a cell of the other kind is at fault too.
-    """
-    text = pd.Series(values, dtype="string").str.strip().str.replace(",", ".", regex=False)
-    dated = text.str.match(r"^\d{4}-\d{2}-\d{2}").fillna(False)
-    if dated.iloc[0]:
-        parsed = pd.to_datetime(text, format="ISO8601", errors="coerce")
-        bad = parsed.isna().to_numpy() | ~dated.to_numpy()
-    else:
-        clock = text.where(text.str.count(":") >= 2, "00:" + text)
-        parsed = pd.to_timedelta(clock, errors="coerce")
-        bad = parsed.isna().to_numpy() | dated.to_numpy()
-    return int(np.argmax(bad)) if bad.any() else 0
 
 
 LOG_SPAN_LIMIT = 1e7

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from parashock.atmosphere import air_density
 from parashock.conditions import Conditions
 from parashock.exceptions import (
@@ -145,8 +143,7 @@ def read_quantity(
     line = None if lines is None else lines.get(key)
     kind = QUANTITY_FIELDS[key]
     number, unit = parse_number_and_unit(text, kind, field=key, source=source, line=line)
-    with np.errstate(all="ignore"):
-        value = float(to_si(number, unit, kind))
+    value = float(to_si(number, unit, kind))  # inf on overflow, quietly
     if not math.isfinite(value):
         raise ValueRangeError(
             f"expected a finite value, found '{text.strip()}' (not finite in SI)",

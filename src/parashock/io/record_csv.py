@@ -494,23 +494,27 @@ def _check_finite_si(
     A finite number written in its unit can overflow (``1e308 lbf``), and the model
     would carry the infinity along.
     """
-    with np.errstate(all="ignore"):
-        data = record.data
-    for name in data.columns:
-        values = data[name].to_numpy(dtype=float)
-        limit = SAMPLE_LIMITS.get(name, np.inf)
+    limits = {
+        **SAMPLE_LIMITS,
+        "projected_diameter": math.sqrt(4 * SAMPLE_LIMITS["projected_area"] / math.pi),
+    }
+    for name in record.table.columns:  # one column at a time: no SI copy of the table
+        kind = COLUMNS.get(name)
+        if kind is None:
+            continue
+        values = to_si(record.table[name].to_numpy(dtype=float), record.units[name], kind)
+        limit = limits.get(name, np.inf)
         bad = np.flatnonzero(np.isinf(values) | (np.abs(values) > limit))
         if bad.size:
             k = int(bad[0])
-            column = name if name in record.table else "projected_diameter"
             what = "not finite in SI" if np.isinf(values[k]) else f"beyond {limit:g} in SI"
             raise ValueRangeError(
-                f"expected a finite value, found {float(record.table[column].iloc[k])!r} "
-                f"{record.units.get(column, '')} ({what})"
+                f"expected a finite value, found {float(record.table[name].iloc[k])!r} "
+                f"{record.units.get(name, '')} ({what})"
                 + ("" if lines else f" in row {k + 1}"),
                 source=source,
                 line=table_line + 1 + k if lines else None,
-                field=labels.get(column, column),
+                field=labels.get(name, name),
             )
 
 
