@@ -36,7 +36,8 @@ from parashock.conditions import Conditions
 from parashock.data import shipped_functions_path
 from parashock.forward.batch import solve_batch
 from parashock.forward.reference import solve
-from parashock.functions import InputFunctions, read_functions
+from parashock.functions import InputFunctions
+from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
 
 FT, LBF, G = 0.3048, 4.4482216152605, 9.80665

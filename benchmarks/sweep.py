@@ -25,7 +25,7 @@ from pathlib import Path
 import pandas as pd
 
 from parashock.data import shipped_functions_path
-from parashock.functions import read_functions
+from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
 from parashock.sweeps import read_spec, sweep
 

@@ -12,8 +12,8 @@ from conftest import PREDICT_44
 import parashock as ps
 from parashock.cli import main
 from parashock.forward.reference import solve
-from parashock.functions import write_functions
-from parashock.io.record_csv import record_from_result
+from parashock.io.record_write import record_from_result
+from parashock.io.tables import write_functions
 from parashock.options import ModelOptions
 
 # the module-scoped fixtures are built once: every test of the module on one worker
@@ -59,7 +59,7 @@ def test_predict_json(table, capsys):
     from parashock.atmosphere import air_density
 
     case = USAF44.replace(filling_time=None, air_density=air_density(6075 * 0.3048))
-    reference = solve(ps.functions.read_functions(table), case)
+    reference = solve(ps.read_functions(table), case)
     lbf = 4.4482216152605
     assert out["max_force"]["value"] == pytest.approx(reference.max_force / lbf, rel=1e-9)
 
@@ -401,6 +401,6 @@ def test_history_is_written_to_the_solvers_precision(table, tmp_path):
     from parashock.atmosphere import air_density
 
     case = USAF44.replace(filling_time=None, air_density=air_density(6075 * 0.3048))
-    ref = solve(ps.functions.read_functions(table), case)
+    ref = solve(ps.read_functions(table), case)
     f = pd.read_csv(out, comment="#")["force [lbf]"].to_numpy()
     np.testing.assert_allclose(f * 4.4482216152605, ref.history["force"], rtol=1e-7)

@@ -11,7 +11,7 @@ from conftest import PREDICT_44
 import parashock as ps
 from parashock.cli import main
 from parashock.data import SHIPPED_FUNCTIONS, shipped_functions_path
-from parashock.functions import read_functions
+from parashock.io.tables import read_functions
 
 DATASET = Path(__file__).resolve().parents[1] / "datasets" / "usaf-synthetic"
 SUBSET = [
@@ -147,6 +147,7 @@ def test_leave_one_out_on_the_command_line(small, tmp_path, capsys):
 
 def test_validate_reports_the_classic_methods_beside_the_model(small, tmp_path, capsys):
     from parashock.baselines import classic_estimates
+    from parashock.extraction.fullopen import with_full_open_areas
     from parashock.io import read_dataset
 
     report, figures = tmp_path / "r.csv", tmp_path / "figs"
@@ -155,7 +156,7 @@ def test_validate_reports_the_classic_methods_beside_the_model(small, tmp_path, 
     text = capsys.readouterr().out
     assert "Pflanz: RMS deviation" in text and "Knacke: RMS deviation" in text
     frame = pd.read_csv(report)
-    tests = list(read_dataset(small))
+    tests = with_full_open_areas(read_dataset(small))  # each test's Sp_max, as validate
     expected = classic_estimates([t.conditions for t in tests])
     lbf = 4.4482216152605
     for name in ("pflanz", "knacke"):

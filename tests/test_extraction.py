@@ -7,7 +7,7 @@ import parashock as ps
 from parashock.exceptions import ExtractionError
 from parashock.extraction import EXTRACTION_COLUMNS, extract
 from parashock.forward.reference import solve
-from parashock.io.record_csv import make_record, record_from_result
+from parashock.io.record_write import make_record, record_from_result
 from parashock.options import ModelOptions
 
 # the module-scoped fixtures are built once: every test of the module on one worker

@@ -11,8 +11,8 @@ from parashock.averaging import inverse_variance_mean
 from parashock.cli import main
 from parashock.data import shipped_functions_path
 from parashock.exceptions import PlausibilityWarning
-from parashock.extraction.fullopen import plateau_area
-from parashock.io.fields import conditions_from_fields
+from parashock.extraction.fullopen import plateau_area, with_full_open_area
+from parashock.io.fields import conditions_from_fields, record_from_parts
 from tests.conftest import PREDICT_44, REPO
 
 FIELDS = {
@@ -79,14 +79,21 @@ def test_predict_takes_the_full_open_area(capsys):
 
 
 def test_a_record_is_predicted_with_its_own_measured_full_open_area():
-    record = ps.read_record(
+    read = ps.read_record(
         REPO / "datasets" / "usaf-realistic" / "028ft-200lb-225fps-RA.csv"
     )
+    # reading computes nothing from the samples: the header states no Sp_max
+    assert read.full_open_area_source is None
+    assert read.conditions.full_open_area_ratio is None
+    record = with_full_open_area(read)
     assert record.full_open_area_source == "film"
+    assert with_full_open_area(record) is record  # the step runs once
+    assert record.data is read.data  # the SI samples are shared, not converted again
     measured = record.conditions.full_open_area_ratio
     assert 0.35 < measured < 0.38  # this canopy's truth: 0.363
     functions = ps.read_functions(shipped_functions_path("prescribed_area"))
-    report = ps.validate(functions, [record], modes=("prescribed_area",))
+    # validation takes the step itself, from the record as read
+    report = ps.validate(functions, [read], modes=("prescribed_area",))
     model = ps.solve_batch(
         functions, [record.conditions.replace(filling_time=None, full_open_area_ratio=None)]
     )
@@ -99,7 +106,7 @@ def test_a_record_is_predicted_with_its_own_measured_full_open_area():
 def test_the_header_overrides_the_film():
     path = REPO / "datasets" / "usaf-realistic" / "028ft-200lb-225fps-RA.csv"
     text = path.read_text().replace("# altitude:", "# full_open_area: 0.40\n# altitude:", 1)
-    record = ps.io.record_csv.parse_record(text, source="with-key.csv")
+    record = with_full_open_area(ps.io.record_csv.parse_record(text, source="with-key.csv"))
     assert record.full_open_area_source == "header"
     assert record.conditions.full_open_area_ratio == 0.40
 
@@ -130,13 +137,14 @@ def test_inverse_variance_mean_weighs_by_precision_and_between_test_spread():
 
 def test_an_implausible_measured_plateau_warns_naming_the_test():
     path = REPO / "datasets" / "usaf-realistic" / "028ft-200lb-225fps-RA.csv"
-    record = ps.read_record(path)
+    record = with_full_open_area(ps.read_record(path))
     table = record.table.copy()
     table["projected_area"] = table["projected_area"] * 0.6  # plateau 0.22 S0
+    read = record_from_parts(
+        record.header, table, record.units, record.labels, source="odd.csv"
+    )
     with pytest.warns(PlausibilityWarning, match=r"'028ft-200lb-225fps-RA'.*film.*0\.2"):
-        odd = ps.io.record_csv.TestRecord.from_parts(
-            record.header, table, record.units, record.labels, source="odd.csv"
-        )
+        odd = with_full_open_area(read)
     assert odd.full_open_area_source == "film"
     assert odd.conditions.full_open_area_ratio == pytest.approx(
         0.6 * record.conditions.full_open_area_ratio, rel=1e-9

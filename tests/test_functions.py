@@ -4,12 +4,8 @@ import numpy as np
 import pytest
 
 from parashock.exceptions import FunctionTableError
-from parashock.functions import (
-    InputFunctions,
-    parse_functions,
-    read_functions,
-    write_functions,
-)
+from parashock.functions import InputFunctions
+from parashock.io.tables import parse_functions, read_functions, write_functions
 
 T = np.linspace(0, 1, 21)
 

@@ -9,17 +9,18 @@ import parashock as ps
 from parashock import exceptions as exc
 from parashock.averaging import derive
 from parashock.cli import main
+from parashock.conditions import condition_groups
 from parashock.data import find_dataset, shipped_functions_path
 from parashock.extraction import extract
-from parashock.functions import read_functions, write_functions
+from parashock.extraction.fullopen import with_full_open_areas
 from parashock.intervals import (
     Calibration,
     _predict,
     calibrate,
-    condition_groups,
     cv_plus_bounds,
     group_folds,
 )
+from parashock.io.tables import read_functions, write_functions
 from parashock.validation import leave_one_out
 
 pytestmark = pytest.mark.xdist_group("intervals")
@@ -157,7 +158,7 @@ def test_shipped_fit_tables_carry_calibrated_intervals(shipped, mode):
     # the shipped fit tables carry the pair derived without each condition group;
     # each test's interval from the other groups' folds and residuals (what
     # validate --loo fit writes) covers 0.80-0.98 of the tests
-    records = shipped[0]
+    records = with_full_open_areas(shipped[0])  # each test's own Sp_max, from its film
     pair = read_functions(shipped_functions_path(mode))
     calibration = Calibration.from_table(pair)
     assert calibration is not None and calibration.mode == mode
@@ -265,9 +266,9 @@ def test_fewer_than_five_groups_cannot_calibrate(shipped, tmp_path, capsys):
 
 def test_bands_of_the_mean_pair(shipped):
     pair = derive(shipped[1]).functions
-    for name in ("area_ratio", "inflow_ratio"):
-        low = pair.extra[f"{name}_low"].to_numpy()
-        high = pair.extra[f"{name}_high"].to_numpy()
+    for name, short in (("area_ratio", "area"), ("inflow_ratio", "inflow")):
+        low = getattr(pair.band, f"{short}_low")
+        high = getattr(pair.band, f"{short}_high")
         values = getattr(pair, name)
         # the resampled means straddle the mean; the band is narrower than the
         # tests' own spread (a mean of ~30 groups varies ~1/sqrt(30) as much)
@@ -276,5 +277,5 @@ def test_bands_of_the_mean_pair(shipped):
         assert np.all(high[inner] >= values[inner] - 1e-12)
         spread = pair.extra[f"{name}_std"].to_numpy()
         assert np.median((high - low)[inner] / (2 * spread[inner])) < 0.6
-    assert "bootstrap" in pair.metadata["bands"]
-    assert "area_ratio_low" not in derive(shipped[1], "select").functions.extra
+    assert "bootstrap" in pair.band.description
+    assert derive(shipped[1], "select").functions.band is None

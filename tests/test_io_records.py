@@ -18,7 +18,8 @@ from parashock import exceptions as exc
 from parashock.cli import main
 from parashock.data import find_dataset
 from parashock.io import read_hdf5, write_hdf5
-from parashock.io.record_csv import _parse_record_fast, format_record, parse_record
+from parashock.io.record_csv import _parse_record_fast, parse_record
+from parashock.io.record_write import format_record
 
 DATA = Path(__file__).parent / "data"
 BAD = DATA / "records_bad"

@@ -25,6 +25,7 @@ import pytest
 import parashock as ps
 from parashock.exceptions import ExtractionError
 from parashock.extraction.areafit import fit_area
+from parashock.io.fields import record_from_parts
 from parashock.synth.generator import Draw, truth_inflow
 
 pytestmark = pytest.mark.xdist_group("test_realistic")
@@ -104,7 +105,7 @@ def test_joint_extraction_is_closer_to_the_truth_and_its_bands_cover_it(joint, r
     assert np.median(worst) <= 0.045
     assert np.max(worst) <= 0.10
     assert np.median(worst) < np.median(_worst_errors(realistic))
-    # calibrated on these records to 0.90 (joint.BAND_CALIBRATION); at least 0.80
+    # calibrated on these records to 0.90 (options.COVARIANCE_CALIBRATION); at least 0.80
     assert 0.85 <= _coverage(joint) <= 0.95
     # the fit finds the filling time the film and force show, not the recorded one
     tf_errors = [
@@ -127,7 +128,9 @@ def test_full_open_area_is_measured_from_the_film_plateau(realistic):
         if d["full_open_area_source"] != "film":
             continue
         errors.append(d["full_open_area_ratio"] / truth["draw"]["full_open_area_ratio"] - 1)
-        assert r.conditions.full_open_area_ratio == d["full_open_area_ratio"]
+        # the record as read states none; the extraction's record carries the film's
+        assert r.conditions.full_open_area_ratio is None
+        assert e.record.conditions.full_open_area_ratio == d["full_open_area_ratio"]
     # the plateau's mean of 10-150 frames with 3 % noise, and a t_f 3 % off: 1 % RMS
     assert len(errors) >= 28
     assert np.sqrt(np.mean(np.square(errors))) < 0.015
@@ -154,7 +157,7 @@ def test_paper_bands_are_the_functions_own_and_nest_by_level(realistic):
 @pytest.mark.slow
 def test_paper_bands_cover_the_truth_at_their_level(realistic):
     banded = [(r, ps.extract(r, method="paper", bands=True), t) for r, _, t in realistic]
-    # calibrated on these records to 0.90 (bands.BAND_CALIBRATION; seed 2027: see
+    # calibrated on these records to 0.90 (options.BOOTSTRAP_CALIBRATION; seed 2027: see
     # the README); the specification asks at least 0.80
     assert 0.85 <= _coverage(banded) <= 0.95
 
@@ -191,7 +194,7 @@ def _sparse_record(record):
     early = t[t <= tf][3:]
     table = record.table.copy()
     table.loc[table["time"].isin(early), "projected_area"] = np.nan
-    return ps.io.record_csv.TestRecord.from_parts(
+    return record_from_parts(
         record.header, table, record.units, record.labels, source="sparse.csv"
     )
 

@@ -18,8 +18,9 @@ from parashock.forward.results import (
     EXTRAPOLATED_FILLING_DISTANCE,
     EXTRAPOLATED_FILLING_TIME,
 )
-from parashock.functions import InputFunctions, read_functions
+from parashock.functions import InputFunctions
 from parashock.io.fields import conditions_from_fields
+from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
 from parashock.sweeps import sweep
 

@@ -13,8 +13,8 @@ from parashock import exceptions as exc
 from parashock.cli import main
 from parashock.data import find_dataset, shipped_functions_path
 from parashock.forward.batch import solve_batch
-from parashock.functions import read_functions
 from parashock.io import read_matrix
+from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
 from parashock.sweeps import read_spec, sample, sweep
 

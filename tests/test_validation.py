@@ -5,7 +5,7 @@ import pytest
 
 import parashock as ps
 from parashock.forward.reference import solve
-from parashock.io.record_csv import record_from_result
+from parashock.io.record_write import record_from_result
 from parashock.options import ModelOptions
 from parashock.validation import history_nrmse, leave_one_out, validate
 

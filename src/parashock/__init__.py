@@ -10,13 +10,7 @@ geometry (:mod:`~parashock.physics.geometry`, Eqs. 8-10, 20-21) -> inflow
 13-14, 16-19) -> validation and prediction (:mod:`~parashock.validation`).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("parashock")
-except PackageNotFoundError:  # pragma: no cover - running from a bare source tree
-    __version__ = "0+unknown"
-
+from parashock._version import __version__
 from parashock.averaging import DerivedFunctions, derive
 from parashock.baselines import knacke, pflanz
 from parashock.conditions import Conditions
@@ -24,7 +18,7 @@ from parashock.extraction import ExtractionResult, extract, extract_many
 from parashock.forward.batch import solve_batch
 from parashock.forward.reference import solve
 from parashock.forward.twobody import ElasticLines, nylon_lines
-from parashock.functions import InputFunctions, read_functions, write_functions
+from parashock.functions import InputFunctions
 from parashock.ingest import import_campaign, import_test, read_film, read_log
 from parashock.io import (
     Dataset,
@@ -38,18 +32,21 @@ from parashock.io import (
     write_matrix,
     write_record,
 )
-from parashock.options import ModelOptions
+from parashock.io.tables import read_functions, write_functions
+from parashock.options import BandOptions, ExtractionOptions, ModelOptions
 from parashock.physics.geometry import CanopyGeometry
 from parashock.sweeps import read_spec, sweep
 from parashock.validation import ValidationReport, leave_one_out, validate
 
 __all__ = [
     "__version__",
+    "BandOptions",
     "CanopyGeometry",
     "Conditions",
     "Dataset",
     "DerivedFunctions",
     "ElasticLines",
+    "ExtractionOptions",
     "ExtractionResult",
     "InputFunctions",
     "ModelOptions",

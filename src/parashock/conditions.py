@@ -27,11 +27,20 @@ name                        symbol   meaning [unit]
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from parashock.exceptions import ConditionsError
 
-__all__ = ["Conditions", "DEFAULT_DRAG_COEFFICIENT", "TRAJECTORIES"]
+__all__ = [
+    "Conditions",
+    "DEFAULT_DRAG_COEFFICIENT",
+    "GROUP_TOLERANCE",
+    "TRAJECTORIES",
+    "condition_groups",
+]
 
 DEFAULT_DRAG_COEFFICIENT = 1.786
 """Drag coefficient on the instantaneous projected area, C_Dp. [-]"""
@@ -154,3 +163,41 @@ class Conditions:
     def replace(self, **changes) -> Conditions:
         """Return a copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+
+GROUP_TOLERANCE = 0.01
+"""Two tests are of the same conditions when D0, weight, snatch velocity and
+altitude (or air density) agree within this relative difference. [-]"""
+
+
+def _close(a: float, b: float) -> bool:
+    scale = max(abs(a), abs(b))
+    return scale == 0 or abs(a - b) <= GROUP_TOLERANCE * scale
+
+
+def condition_groups(tests: Sequence) -> np.ndarray:
+    """The group of each test, numbered 0, 1, ... in order of first appearance.
+
+    Tests with a header key ``group`` are grouped by it; the others by their
+    conditions (D0, weight, snatch velocity and altitude, or air density, each
+    within :data:`GROUP_TOLERANCE`).
+    """
+    keys: list[tuple] = []
+    out = np.empty(len(tests), dtype=int)
+    for i, test in enumerate(tests):
+        given = (test.header.get("group") or "").strip()
+        c = test.conditions
+        place = c.altitude if c.altitude is not None else c.air_density
+        values = (c.nominal_diameter, c.suspended_weight, c.snatch_velocity, place)
+        for k, key in enumerate(keys):
+            if given or key[0]:
+                if key[0] == given:
+                    out[i] = k
+                    break
+            elif all(_close(a, b) for a, b in zip(key[1], values, strict=True)):
+                out[i] = k
+                break
+        else:
+            keys.append((given, values))
+            out[i] = len(keys) - 1
+    return out

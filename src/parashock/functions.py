@@ -11,44 +11,49 @@ interpolated by a C2 cubic spline.
 Beyond T = 1 the canopy is fully open: a = 1, da/dT = 0, and phi keeps its value at
 T = 1.
 
-Function tables are read and written in the ``# parashock functions v1`` format
-(CSV; or HDF5 for an ``.h5`` path)::
-
-    # parashock functions v1
-    # method: mean
-    # tests: USAF-44, ...
-    # parashock_version: ...
-    T,area_ratio,inflow_ratio,area_ratio_std,inflow_ratio_std
-    0.0,...
+A table may carry, as typed fields, the band of the pair (:class:`FunctionBand`) and
+the calibration of its prediction intervals (:class:`FoldCalibration`: the pair
+derived without each group of tests and every test's out-of-sample residual).
+Function tables are read and written in the ``# parashock functions v1`` format by
+:mod:`parashock.io.tables` (``read_functions``, ``write_functions``).
 """
 
 from __future__ import annotations
 
-import datetime as _dt
-import io
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-from parashock.exceptions import FileFormatError, FunctionTableError
+from parashock.exceptions import FunctionTableError
 
 __all__ = [
-    "FUNCTIONS_MAGIC",
     "InputFunctions",
+    "FunctionBand",
+    "FoldCalibration",
     "area_interpolant",
     "inflow_interpolant",
-    "read_functions",
-    "write_functions",
-    "format_functions",
-    "parse_functions",
+    "BAND_COLUMNS",
+    "QUANTITIES",
+    "RESIDUAL_LIMIT",
+    "FOLD_PREFIX",
 ]
 
-FUNCTIONS_MAGIC = "# parashock functions v1"
-_REQUIRED = ("T", "area_ratio", "inflow_ratio")
+BAND_COLUMNS = (
+    "area_ratio_low",
+    "area_ratio_high",
+    "inflow_ratio_low",
+    "inflow_ratio_high",
+)
+"""The band's columns in a function table, in the order written."""
+
+QUANTITIES = ("max_force", "filling_time", "peak_time")
+"""What a prediction interval is given for."""
+
+RESIDUAL_LIMIT = 20.0
+"""The largest ``|ln(measured / predicted)|`` a table's residuals may hold (a factor of
+5e8): beyond, the table is damaged. [-]"""
 
 
 def area_interpolant(T, area_ratio) -> CubicHermiteSpline:
@@ -143,6 +148,10 @@ class InputFunctions:
         Provenance (method, tests, options...), written as header lines.
     source : str, optional
         The file it was read from, for error messages.
+    band : FunctionBand, optional
+        The pointwise band of a(T) and phi(T) on the same grid.
+    calibration : FoldCalibration, optional
+        What the prediction intervals of this pair are calibrated from.
     """
 
     T: np.ndarray
@@ -151,6 +160,8 @@ class InputFunctions:
     extra: pd.DataFrame = field(default_factory=pd.DataFrame)
     metadata: dict = field(default_factory=dict)
     source: str | None = None
+    band: FunctionBand | None = None
+    calibration: FoldCalibration | None = None
 
     def __post_init__(self):
         self.T = np.asarray(self.T, dtype=float).copy()
@@ -212,6 +223,12 @@ class InputFunctions:
                 "inflow_ratio",
             )
         self.T[0], self.T[-1] = 0.0, 1.0
+        if self.band is not None and self.band.area_low.shape != t.shape:
+            fail(
+                f"expected a band of {t.size} values per column, found "
+                f"{self.band.area_low.size}",
+                "area_ratio_low",
+            )
 
     # ------------------------------------------------------------------ evaluation
 
@@ -248,13 +265,38 @@ class InputFunctions:
         )
 
     def to_frame(self) -> pd.DataFrame:
-        """The table as a DataFrame (``T``, ``area_ratio``, ``inflow_ratio``, extras)."""
+        """The table as a DataFrame, every column a file holds.
+
+        ``T``, ``area_ratio``, ``inflow_ratio``, the extras, then the band's columns
+        and the calibration's fold columns.
+        """
         frame = pd.DataFrame(
             {"T": self.T, "area_ratio": self.area_ratio, "inflow_ratio": self.inflow_ratio}
         )
         for column in self.extra.columns:
             frame[column] = self.extra[column].to_numpy()
+        if self.band is not None:
+            for column, values in self.band.columns().items():
+                frame[column] = values
+        if self.calibration is not None:
+            for column, values in self.calibration.fold_columns(self.T).items():
+                frame[column] = values
         return frame
+
+    def replace(self, **changes) -> InputFunctions:
+        """A copy with some fields changed (validated again)."""
+        fields = {
+            "T": self.T,
+            "area_ratio": self.area_ratio,
+            "inflow_ratio": self.inflow_ratio,
+            "extra": self.extra,
+            "metadata": dict(self.metadata),
+            "source": self.source,
+            "band": self.band,
+            "calibration": self.calibration,
+        }
+        fields.update(changes)
+        return InputFunctions(**fields)
 
     def __repr__(self) -> str:
         method = self.metadata.get("method", "?")
@@ -264,172 +306,153 @@ class InputFunctions:
         )
 
 
-# ---------------------------------------------------------------------------- tables
-
-
-def format_functions(functions: InputFunctions) -> str:
-    """Write a function table as ``# parashock functions v1`` CSV text."""
-    from parashock import __version__
-
-    meta = {
-        "parashock_version": __version__,
-        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-    }
-    meta.update(functions.metadata)
-    out = io.StringIO()
-    out.write(FUNCTIONS_MAGIC + "\n")
-    for key, value in meta.items():
-        text = value if isinstance(value, str) else json.dumps(value)
-        out.write(f"# {key}: {' '.join(str(text).split())}\n")
-    frame = functions.to_frame()
-    out.write(",".join(frame.columns) + "\n")
-    for row in frame.itertuples(index=False):
-        out.write(",".join(repr(float(v)) for v in row) + "\n")
-    return out.getvalue()
-
-
-def parse_functions(text: str, source: str | None = None) -> InputFunctions:
-    """Read a function table from CSV text (see :func:`read_functions`)."""
-    lines = text.splitlines()
-    if not lines or lines[0].strip() != FUNCTIONS_MAGIC:
-        found = lines[0].strip()[:60] if lines else "an empty file"
-        raise FunctionTableError(
-            f"expected the first line '{FUNCTIONS_MAGIC}', found '{found}'",
-            source=source,
-            line=1,
-        )
-    metadata: dict[str, str] = {}
-    i = 1
-    while i < len(lines) and lines[i].startswith("#"):
-        key, sep, value = lines[i][1:].partition(":")
-        if sep:
-            metadata[key.strip()] = value.strip()
-        i += 1
-    if i >= len(lines):
-        raise FunctionTableError(
-            "expected a table after the header, found none", source=source
-        )
-    columns = [c.strip() for c in lines[i].split(",")]
-    missing = [c for c in _REQUIRED if c not in columns]
-    if missing:
-        raise FunctionTableError(
-            f"expected the columns {', '.join(_REQUIRED)}, found {', '.join(columns)}",
-            source=source,
-            line=i + 1,
-            field=missing[0],
-        )
-    rows = []
-    for lineno, line in enumerate(lines[i + 1 :], start=i + 2):
-        if not line.strip():
-            continue
-        cells = line.split(",")
-        if len(cells) != len(columns):
-            raise FunctionTableError(
-                f"expected {len(columns)} cells, found {len(cells)}",
-                source=source,
-                line=lineno,
-            )
-        try:
-            rows.append([float(c) for c in cells])
-        except ValueError:
-            raise FunctionTableError(
-                f"expected numbers, found '{line.strip()[:60]}'", source=source, line=lineno
-            ) from None
-    if not rows:
-        raise FunctionTableError("expected table rows, found none", source=source)
-    frame = pd.DataFrame(np.array(rows), columns=columns)
-    return _from_frame(frame, metadata, source)
-
-
-def _from_frame(frame: pd.DataFrame, metadata: dict, source) -> InputFunctions:
-    area = frame["area_ratio"].to_numpy()
-    falls = np.flatnonzero(np.diff(area) < -AREA_MONOTONE_TOLERANCE * np.abs(area[1:]))
-    if falls.size:
-        k = int(falls[0]) + 1
-        raise FunctionTableError(
-            f"expected an area ratio that never falls, found {area[k]:g} after "
-            f"{area[k - 1]:g} at T = {frame['T'].iloc[k]:g}",
-            source=source,
-            field="area_ratio",
-        )
-    extra = frame[[c for c in frame.columns if c not in _REQUIRED]].reset_index(drop=True)
-    return InputFunctions(
-        frame["T"].to_numpy(),
-        frame["area_ratio"].to_numpy(),
-        frame["inflow_ratio"].to_numpy(),
-        extra=extra,
-        metadata=metadata,
-        source=source,
-    )
-
-
-def read_functions(path) -> InputFunctions:
-    """Read a function table (``# parashock functions v1`` CSV, or ``.h5``).
+@dataclass(frozen=True, eq=False)
+class FunctionBand:
+    """The pointwise band of a pair of functions, on the pair's grid.
 
     Parameters
     ----------
-    path : str or pathlib.Path
-        The table.
-
-    Returns
-    -------
-    InputFunctions
-
-    Raises
-    ------
-    FunctionTableError
-        Malformed table, or functions that are not physical (non-positive area,
-        grid not from 0 to 1).
+    area_low, area_high : numpy.ndarray
+        Lower and upper edges of a(T). [-]
+    inflow_low, inflow_high : numpy.ndarray
+        Lower and upper edges of phi(T). [-]
+    description : str, optional
+        How it was made (level, resamples, seed), written as the ``bands`` header
+        line.
     """
-    path = Path(path)
-    if path.suffix.lower() in {".h5", ".hdf5"}:
-        return _read_functions_h5(path)
-    from parashock.io.csvtext import read_text
 
-    return parse_functions(read_text(path), source=str(path))
+    area_low: np.ndarray
+    area_high: np.ndarray
+    inflow_low: np.ndarray
+    inflow_high: np.ndarray
+    description: str = ""
 
-
-def write_functions(functions: InputFunctions, path) -> Path:
-    """Write a function table to CSV (or HDF5 for ``.h5``), whole or not at all."""
-    from parashock.io.atomic import atomic_write, atomic_write_text
-
-    path = Path(path)
-    if path.suffix.lower() in {".h5", ".hdf5"}:
-        return atomic_write(path, lambda tmp: _write_functions_h5(functions, tmp))
-    return atomic_write_text(path, format_functions(functions))
-
-
-def _write_functions_h5(functions: InputFunctions, path: Path) -> None:
-    import h5py
-
-    from parashock import __version__
-
-    frame = functions.to_frame()
-    with h5py.File(path, "w") as h5:
-        h5.attrs["format"] = FUNCTIONS_MAGIC.lstrip("# ")
-        h5.attrs["parashock_version"] = __version__
-        h5.attrs["metadata"] = json.dumps(functions.metadata, default=str)
-        h5.attrs["columns"] = json.dumps(list(frame.columns))
-        for column in frame.columns:
-            h5.create_dataset(column, data=frame[column].to_numpy(dtype=float))
-
-
-def _read_functions_h5(path: Path) -> InputFunctions:
-    import h5py
-
-    try:
-        h5 = h5py.File(path, "r")
-    except (OSError, FileNotFoundError) as exc:
-        raise FileFormatError(
-            f"expected an HDF5 function table, found: {exc}", source=str(path)
-        ) from None
-    with h5:
-        if h5.attrs.get("format") != FUNCTIONS_MAGIC.lstrip("# "):
+    def __post_init__(self):
+        for name in ("area_low", "area_high", "inflow_low", "inflow_high"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        shapes = {getattr(self, n).shape for n in ("area_low", "area_high", "inflow_low")}
+        if len(shapes | {self.inflow_high.shape}) != 1:
             raise FunctionTableError(
-                "expected an HDF5 file written by parashock as a function table",
-                source=str(path),
+                "expected the band's four columns on one grid, found different lengths",
+                field="area_ratio_low",
             )
-        columns = json.loads(h5.attrs["columns"])
-        frame = pd.DataFrame({c: np.asarray(h5[c][()], dtype=float) for c in columns})
-        metadata = json.loads(h5.attrs.get("metadata", "{}"))
-    return _from_frame(frame, metadata, str(path))
+
+    @classmethod
+    def from_columns(cls, columns, description: str = "") -> FunctionBand:
+        """A band from its table columns (:data:`BAND_COLUMNS`)."""
+        return cls(
+            *(np.asarray(columns[c], dtype=float) for c in BAND_COLUMNS), description
+        )
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The band's table columns, in :data:`BAND_COLUMNS` order."""
+        values = (self.area_low, self.area_high, self.inflow_low, self.inflow_high)
+        return dict(zip(BAND_COLUMNS, values, strict=True))
+
+    def edges(self, T) -> list[InputFunctions]:
+        """The four pairs of band edges (a_low or a_high with phi_low or phi_high)."""
+        return [
+            InputFunctions(T, area, inflow)
+            for area in (self.area_low, self.area_high)
+            for inflow in (self.inflow_low, self.inflow_high)
+        ]
+
+
+FOLD_PREFIX = "fold_"
+"""Fold k's columns in a table: ``fold_<kk>_area_ratio`` and ``fold_<kk>_inflow_ratio``."""
+
+
+@dataclass(eq=False)
+class FoldCalibration:
+    """What a pair's prediction intervals are calibrated from (plain data).
+
+    :class:`parashock.intervals.Calibration` adds the intervals themselves.
+
+    Attributes
+    ----------
+    mode : str
+        Forward mode of the predictions.
+    method : str
+        Averaging method of the pairs.
+    by : {"condition", "record"}
+        What a fold leaves out.
+    folds : list of InputFunctions
+        The pair derived without each group.
+    fold_of : numpy.ndarray
+        Each calibration test's group (index into ``folds``).
+    residuals : dict of str to numpy.ndarray
+        Per quantity (:data:`QUANTITIES`), ``|ln(measured / out-of-sample
+        prediction)|`` of each test (NaN where not measured).
+    test_ids : list of str
+    scheme : str, optional
+        ``"cv+"`` (cross-validation+).
+    """
+
+    mode: str
+    method: str
+    by: str
+    folds: list
+    fold_of: np.ndarray
+    residuals: dict
+    test_ids: list
+    scheme: str = "cv+"
+
+    def __post_init__(self):
+        self.fold_of = np.asarray(self.fold_of, dtype=int)
+        groups, tests = len(self.folds), len(self.test_ids)
+        if self.fold_of.ndim != 1 or self.fold_of.size != tests:
+            raise ValueError(f"{self.fold_of.size} folds of {tests} tests")
+        if self.fold_of.size and not (
+            0 <= self.fold_of.min() and self.fold_of.max() < groups
+        ):
+            raise ValueError(f"a fold number outside 0 to {groups - 1}")
+        for q in QUANTITIES:
+            values = np.asarray(self.residuals[q], dtype=float)
+            if values.shape != (tests,):
+                raise ValueError(f"{values.size} residuals of {q} for {tests} tests")
+            given = values[np.isfinite(values)]
+            if given.size == 0:
+                raise ValueError(f"no residual of {q}")
+            if np.any(np.abs(given) > RESIDUAL_LIMIT):
+                raise ValueError(
+                    f"a residual of {q} beyond +-{RESIDUAL_LIMIT:g} (a prediction off "
+                    f"by a factor of e^{RESIDUAL_LIMIT:g})"
+                )
+
+    @property
+    def groups(self) -> int:
+        """Number of groups (folds)."""
+        return len(self.folds)
+
+    def fold_columns(self, T) -> dict[str, np.ndarray]:
+        """The folds' table columns on the grid ``T``.
+
+        A fold's own table when it is on that grid, else its functions there.
+        """
+        T = np.asarray(T, dtype=float)
+        out = {}
+        for k, pair in enumerate(self.folds):
+            same = pair.T.shape == T.shape and np.array_equal(pair.T, T)
+            out[f"{FOLD_PREFIX}{k:02d}_area_ratio"] = (
+                pair.area_ratio if same else pair.area(T)
+            )
+            out[f"{FOLD_PREFIX}{k:02d}_inflow_ratio"] = (
+                pair.inflow_ratio if same else pair.inflow(T)
+            )
+        return out
+
+    def header(self) -> dict:
+        """The ``intervals`` header line's content (JSON-ready)."""
+        return {
+            "scheme": self.scheme,
+            "mode": self.mode,
+            "method": self.method,
+            "by": self.by,
+            "groups": self.groups,
+            "tests": list(self.test_ids),
+            "fold_of": [int(k) for k in self.fold_of],
+            "residuals": {
+                q: [None if not np.isfinite(r) else float(r) for r in self.residuals[q]]
+                for q in QUANTITIES
+            },
+        }

@@ -1,13 +1,13 @@
-"""Prediction intervals with a measured coverage, and grouping of tests by conditions.
+"""Prediction intervals with a measured coverage, calibrated by grouped leave-out.
 
 A design load is signed off with a margin, and the margin must come from how well
 the method predicts tests it has not seen. Here:
 
-- :func:`condition_groups` puts the tests of the same conditions (repeats A, B,
-  C...) in one group: same D0, weight, snatch velocity and altitude within
-  :data:`GROUP_TOLERANCE`, or the same record header key ``group``. Leave-out
-  validation leaves a whole group out, so that a repeat of the left-out test never
-  sits in the training set.
+- :func:`~parashock.conditions.condition_groups` puts the tests of the same
+  conditions (repeats A, B, C...) in one group: same D0, weight, snatch velocity and
+  altitude within :data:`~parashock.conditions.GROUP_TOLERANCE`, or the same record
+  header key ``group``. Leave-out validation leaves a whole group out, so that a
+  repeat of the left-out test never sits in the training set.
 - :func:`group_folds` derives the pair of functions once per group left out.
 - :class:`Calibration` holds those fold pairs with each test's out-of-sample
   residual, ``R_i = |ln(F_i / F[-k(i)](x_i))|`` (``F[-k]`` the prediction of the
@@ -30,47 +30,34 @@ References
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
-from parashock.exceptions import FunctionTableError, InputError, OptionsError
-from parashock.functions import InputFunctions
+from parashock.averaging import derive
+from parashock.conditions import condition_groups
+from parashock.exceptions import InputError, OptionsError
+from parashock.extraction.fullopen import with_full_open_areas
+from parashock.forward.batch import solve_pairs
+from parashock.forward.reference import solve
+from parashock.functions import QUANTITIES, FoldCalibration, InputFunctions
 
 __all__ = [
-    "GROUP_TOLERANCE",
     "MIN_GROUPS",
-    "QUANTITIES",
     "Calibration",
-    "condition_groups",
     "cv_plus_bounds",
     "check_level",
     "group_folds",
     "calibrate",
     "fold_predictions",
     "left_out_bounds",
+    "prediction_interval",
+    "band_histories",
 ]
-
-GROUP_TOLERANCE = 0.01
-"""Two tests are of the same conditions when D0, weight, snatch velocity and
-altitude (or air density) agree within this relative difference. [-]"""
 
 MIN_GROUPS = 5
 """Fewest groups an interval is calibrated from: with fewer, the residuals say
 little about a new design."""
-
-QUANTITIES = ("max_force", "filling_time", "peak_time")
-"""What an interval is given for."""
-
-_PREFIX = "fold_"
-
-RESIDUAL_LIMIT = 20.0
-"""The largest ``|ln(measured / predicted)|`` a table's residuals may hold (a factor of
-5e8): beyond, the table is damaged. [-]"""
 
 
 def check_level(level: float) -> float:
@@ -78,39 +65,6 @@ def check_level(level: float) -> float:
     if not (isinstance(level, int | float) and 0 < level < 1):
         raise OptionsError(f"level: expected a number in (0, 1), found {level!r}")
     return float(level)
-
-
-def _close(a: float, b: float) -> bool:
-    scale = max(abs(a), abs(b))
-    return scale == 0 or abs(a - b) <= GROUP_TOLERANCE * scale
-
-
-def condition_groups(tests: Sequence) -> np.ndarray:
-    """The group of each test, numbered 0, 1, ... in order of first appearance.
-
-    Tests with a header key ``group`` are grouped by it; the others by their
-    conditions (D0, weight, snatch velocity and altitude, or air density, each
-    within :data:`GROUP_TOLERANCE`).
-    """
-    keys: list[tuple] = []
-    out = np.empty(len(tests), dtype=int)
-    for i, test in enumerate(tests):
-        given = (test.header.get("group") or "").strip()
-        c = test.conditions
-        place = c.altitude if c.altitude is not None else c.air_density
-        values = (c.nominal_diameter, c.suspended_weight, c.snatch_velocity, place)
-        for k, key in enumerate(keys):
-            if given or key[0]:
-                if key[0] == given:
-                    out[i] = k
-                    break
-            elif all(_close(a, b) for a, b in zip(key[1], values, strict=True)):
-                out[i] = k
-                break
-        else:
-            keys.append((given, values))
-            out[i] = len(keys) - 1
-    return out
 
 
 def cv_plus_bounds(centres: np.ndarray, residuals: np.ndarray, level: float):
@@ -189,8 +143,6 @@ def group_folds(
 
 def _fold(extractions, method, groups, mode, options, derive_options, k) -> InputFunctions:
     """The pair derived without group ``k``."""
-    from parashock.averaging import derive
-
     others = [e for e, g in zip(extractions, groups, strict=True) if g != k]
     return derive(others, method, mode=mode, options=options, **derive_options).functions
 
@@ -201,12 +153,11 @@ def _predict(pairs, conditions, mode, options) -> dict[str, np.ndarray]:
     One batch of every (pair, case) combination: the batch solver's cost per step
     hardly grows with the number of cases.
     """
-    from parashock.averaging import _solve_pairs
     from parashock.options import ModelOptions
 
     options = (options or ModelOptions()).replace(mode=mode)
     conditions = list(conditions)
-    batch = _solve_pairs(pairs, conditions, options, histories=False)
+    batch = solve_pairs(pairs, conditions, options, histories=False)
     shape = (len(pairs), len(conditions))
     return {
         q: np.asarray(getattr(batch, q), dtype=float).reshape(shape) for q in QUANTITIES
@@ -224,40 +175,15 @@ def _measured(tests) -> dict[str, np.ndarray]:
     }
 
 
-@dataclass
-class Calibration:
+class Calibration(FoldCalibration):
     """Out-of-sample residuals and fold pairs: what a CV+ interval needs.
 
-    Attributes
-    ----------
-    mode : str
-        Forward mode of the predictions.
-    method : str
-        Averaging method of the pairs.
-    by : {"condition", "record"}
-        What a fold leaves out.
-    folds : list of InputFunctions
-        The pair derived without each group.
-    fold_of : numpy.ndarray
-        Each calibration test's group (index into ``folds``).
-    residuals : dict of str to numpy.ndarray
-        Per quantity, ``|ln(measured / out-of-sample prediction)|`` of each test (NaN
-        where not measured).
-    test_ids : list of str
+    The plain data (:class:`~parashock.functions.FoldCalibration`: mode, method,
+    by, folds, fold_of, residuals, test_ids) with the intervals they give. A
+    function table carries it as its typed ``calibration``
+    (:func:`~parashock.io.tables.read_functions` reads it, :meth:`from_table` takes
+    it).
     """
-
-    mode: str
-    method: str
-    by: str
-    folds: list
-    fold_of: np.ndarray
-    residuals: dict
-    test_ids: list
-
-    @property
-    def groups(self) -> int:
-        """Number of groups (folds)."""
-        return len(self.folds)
 
     def intervals(self, conditions, level: float = 0.9, options=None) -> dict:
         """CV+ intervals of each case, per quantity: ``{q: (low, high)}`` (SI).
@@ -279,86 +205,34 @@ class Calibration:
             out[q] = (low, high)
         return out
 
-    # ------------------------------------------------------------ in a table
-
     def attach(self, functions: InputFunctions) -> InputFunctions:
-        """The table with this calibration in it (extra columns and a header line)."""
+        """The table with this calibration in it, its folds on the table's grid."""
         grid = functions.T
-        extra = functions.extra.copy() if len(functions.extra.columns) else pd.DataFrame()
-        for k, pair in enumerate(self.folds):
-            extra[f"{_PREFIX}{k:02d}_area_ratio"] = pair.area(grid)
-            extra[f"{_PREFIX}{k:02d}_inflow_ratio"] = pair.inflow(grid)
-        record = {
-            "scheme": "cv+",
-            "mode": self.mode,
-            "method": self.method,
-            "by": self.by,
-            "groups": self.groups,
-            "tests": self.test_ids,
-            "fold_of": [int(k) for k in self.fold_of],
-            "residuals": {
-                q: [None if not np.isfinite(r) else float(r) for r in self.residuals[q]]
-                for q in QUANTITIES
-            },
-        }
-        metadata = dict(functions.metadata)
-        metadata["intervals"] = json.dumps(record, separators=(",", ":"))
-        return InputFunctions(
-            functions.T,
-            functions.area_ratio,
-            functions.inflow_ratio,
-            extra=extra.reset_index(drop=True),
-            metadata=metadata,
+        on_grid = Calibration(
+            self.mode,
+            self.method,
+            self.by,
+            [
+                InputFunctions(grid, pair.area(grid), pair.inflow(grid))
+                for pair in self.folds
+            ],
+            self.fold_of,
+            self.residuals,
+            self.test_ids,
+            scheme=self.scheme,
         )
+        return functions.replace(calibration=on_grid)
 
     @classmethod
     def from_table(cls, functions: InputFunctions, source=None) -> Calibration | None:
         """The calibration a table carries, or ``None``."""
-        text = functions.metadata.get("intervals")
-        if not text:
-            return None
-        try:
-            record = json.loads(text)
-            groups = int(record["groups"])
-            folds = []
-            for k in range(groups):
-                area = functions.extra[f"{_PREFIX}{k:02d}_area_ratio"].to_numpy()
-                inflow = functions.extra[f"{_PREFIX}{k:02d}_inflow_ratio"].to_numpy()
-                folds.append(InputFunctions(functions.T, area, inflow))
-            residuals = {
-                q: np.array([np.nan if r is None else r for r in record["residuals"][q]])
-                for q in QUANTITIES
-            }
-            fold_of = np.asarray(record["fold_of"], dtype=int)
-            tests = list(record["tests"])
-            if fold_of.ndim != 1 or fold_of.size != len(tests):
-                raise ValueError(f"{fold_of.size} folds of {len(tests)} tests")
-            if fold_of.size and not (0 <= fold_of.min() and fold_of.max() < groups):
-                raise ValueError(f"a fold number outside 0 to {groups - 1}")
-            for q, values in residuals.items():
-                if values.shape != (len(tests),):
-                    raise ValueError(
-                        f"{values.size} residuals of {q} for {len(tests)} tests"
-                    )
-                given = values[np.isfinite(values)]
-                if given.size == 0:
-                    raise ValueError(f"no residual of {q}")
-                if np.any(np.abs(given) > RESIDUAL_LIMIT):
-                    raise ValueError(
-                        f"a residual of {q} beyond +-{RESIDUAL_LIMIT:g} (a prediction off "
-                        f"by a factor of e^{RESIDUAL_LIMIT:g})"
-                    )
-            return cls(
-                record["mode"], record["method"], record["by"], folds, fold_of,
-                residuals, tests,
-            )  # fmt: skip
-        except (KeyError, ValueError, TypeError, IndexError, AttributeError) as exc:
-            raise FunctionTableError(
-                f"expected the 'intervals' header line and its fold columns, found them "
-                f"incomplete ({exc})",
-                source=source,
-                field="intervals",
-            ) from None
+        given = functions.calibration
+        if given is None or isinstance(given, cls):
+            return given
+        return cls(
+            given.mode, given.method, given.by, given.folds, given.fold_of,
+            given.residuals, given.test_ids, scheme=given.scheme,
+        )  # fmt: skip
 
 
 def calibrate(
@@ -405,7 +279,9 @@ def calibrate(
         Fewer than :data:`MIN_GROUPS` groups.
     """
     extractions = list(extractions)
-    tests = [e.record for e in extractions] if tests is None else list(tests)
+    tests = (
+        [e.record for e in extractions] if tests is None else with_full_open_areas(tests)
+    )
     groups = fold_groups(tests, by)
     pairs = group_folds(
         extractions,
@@ -491,3 +367,89 @@ def fold_groups(tests, by: str, minimum: int = MIN_GROUPS) -> np.ndarray:
             f"intervals from, found {count}"
         )
     return groups
+
+
+def prediction_interval(
+    calibration: Calibration | None,
+    conditions,
+    options=None,
+    level: float = 0.9,
+    *,
+    filling_time=None,
+    lines: bool = False,
+) -> tuple[dict | None, str | None]:
+    """The CV+ intervals of one design's prediction, or why there are none.
+
+    Parameters
+    ----------
+    calibration : Calibration or None
+        The function table's calibration (:meth:`Calibration.from_table`).
+    conditions : Conditions
+        The design.
+    options : ModelOptions, optional
+        Model options of the prediction (its mode must be the calibration's).
+    level : float, optional
+        Level of the intervals, in (0, 1). [-]
+    filling_time : optional
+        The prediction's imposed t_f (``None``: from continuity, as the
+        calibration's residuals).
+    lines : bool, optional
+        Whether the prediction is the two-body model's.
+
+    Returns
+    -------
+    tuple
+        ``({quantity: (low, high)}, None)`` in SI (F_max [N], t_f [s], peak time
+        [s]), or ``(None, reason)``: no calibration, a prediction the residuals are
+        not of (an imposed t_f, the two-body model), or too few calibration tests
+        for the level.
+    """
+    if calibration is None:
+        return None, (
+            "the function table carries no out-of-sample residuals (derive it with "
+            "--intervals)"
+        )
+    if filling_time is not None or lines:
+        return None, (
+            "the residuals are of the single-body model with t_f from continuity, "
+            "not of this prediction"
+        )
+    bounds = calibration.intervals([conditions], level, options)
+    out = {key: (float(lo[0]), float(hi[0])) for key, (lo, hi) in bounds.items()}
+    if not all(np.isfinite(b).all() and 0 < b[0] <= b[1] for b in out.values()):
+        return None, (
+            f"the table's {len(calibration.test_ids)} calibration tests are too few for "
+            f"a {level:g} interval (or a fold's prediction failed)"
+        )
+    return out, None
+
+
+def band_histories(functions: InputFunctions, conditions, options=None, filling_time=None):
+    """Force histories at the edges of the pair's band, or ``None`` without a band.
+
+    The four pairs of band edges (a_low or a_high with phi_low or phi_high,
+    :meth:`~parashock.functions.FunctionBand.edges`) are solved with the reference
+    solver; their envelope shows how far the band of the functions moves the
+    history. It is not an interval of the force.
+
+    Parameters
+    ----------
+    functions : InputFunctions
+        The pair, with its band.
+    conditions : Conditions
+        The design.
+    options : ModelOptions, optional
+    filling_time : optional
+        As for :func:`~parashock.forward.reference.solve`.
+
+    Returns
+    -------
+    list of pandas.DataFrame or None
+        The four histories (SI columns of the reference solver).
+    """
+    if functions.band is None:
+        return None
+    return [
+        solve(pair, conditions, options, filling_time=filling_time).history
+        for pair in functions.band.edges(functions.T)
+    ]

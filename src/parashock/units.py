@@ -22,6 +22,8 @@ __all__ = [
     "DIMENSIONS",
     "parse_number_and_unit",
     "parse_unit",
+    "parse_units",
+    "WANTED_UNITS",
     "to_si",
     "from_si",
     "si_factor",
@@ -60,7 +62,7 @@ DIMENSIONS: dict[str, tuple[str, str]] = {
     "dimensionless": ("dimensionless", ""),
 }
 
-_WANTED = {
+WANTED_UNITS = {
     "length": "a length unit (ft, m, in...)",
     "area": "an area unit (ft^2, m^2...)",
     "volume": "a volume unit (ft^3, m^3...)",
@@ -73,6 +75,7 @@ _WANTED = {
     "dimensionless": "a plain number (no unit)",
 }
 """How a message names the unit each kind of quantity expects."""
+
 
 _KIND_OF = {dims: f"a {kind}" for kind, (dims, _) in DIMENSIONS.items() if kind != "angle"}
 _KIND_OF["dimensionless"] = "no dimension"
@@ -116,7 +119,8 @@ _POUND_MASS = {"lb", "lbs", "pound", "pounds", "lbm"}
 
 
 @lru_cache(maxsize=512)
-def _parse_units(text: str) -> pint.Unit:
+def parse_units(text: str) -> pint.Unit:
+    """The pint unit of a unit text (``^`` read as ``**``); pint's errors pass."""
     return ureg.parse_units(text.replace("^", "**"))
 
 
@@ -164,13 +168,13 @@ def parse_unit(
     """
     unit_text = text.strip()
     where = {"field": field, "source": source, "line": line}
-    wanted = _WANTED.get(kind, f"a unit of {kind}")
+    wanted = WANTED_UNITS.get(kind, f"a unit of {kind}")
     if not unit_text:
         if kind == "dimensionless":
             return ""
         raise UnitError(f"expected {wanted}, found no unit", **where)
     try:
-        unit = _parse_units(_effective_unit(unit_text, kind))
+        unit = parse_units(_effective_unit(unit_text, kind))
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:
         raise UnitError(f"unknown unit '{unit_text}' ({exc})", **where) from None
     except Exception as exc:  # pint raises assorted parser errors on garbage
@@ -206,7 +210,7 @@ def si_factor(unit_text: str, kind: str) -> tuple[float, float]:
     if kind == "dimensionless" and not unit_text.strip():
         return 1.0, 0.0
     try:
-        unit = _parse_units(_effective_unit(unit_text, kind))
+        unit = parse_units(_effective_unit(unit_text, kind))
         target = DIMENSIONS[kind][1] or "dimensionless"
         zero = ureg.Quantity(0.0, unit).to(target).magnitude
         one = ureg.Quantity(1.0, unit).to(target).magnitude

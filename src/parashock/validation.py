@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from parashock.extraction.fullopen import with_full_open_areas
 from parashock.forward.batch import solve_batch
 from parashock.functions import InputFunctions
 from parashock.options import MODES, ModelOptions
@@ -383,7 +384,7 @@ def validate(
     """
     options = options or ModelOptions()
     pairs = {m: functions[m] if isinstance(functions, dict) else functions for m in modes}
-    return _report(list(tests), pairs, options, functions, label, baselines)
+    return _report(with_full_open_areas(tests), pairs, options, functions, label, baselines)
 
 
 def _report(tests, pairs, options, functions, label, baselines) -> ValidationReport:
@@ -421,7 +422,7 @@ def leave_one_out(
     """Leave-one-out validation: each test predicted by a pair derived without it.
 
     By default a fold leaves out every test of the same conditions together (the
-    repeats A, B, C... of a test, :func:`parashock.intervals.condition_groups`), so
+    repeats A, B, C... of a test, :func:`parashock.conditions.condition_groups`), so
     that no repeat of a test is in the set its pair is derived from; ``by="record"``
     leaves out one record at a time. For ``select`` and ``fit`` the pair is derived
     in each validation mode (their derivation runs the forward solver in that
@@ -512,6 +513,7 @@ def _add_loo_intervals(report, tests, pairs, groups, mode, options, level) -> No
 
 def add_intervals(report, calibrations: dict, tests, options, level: float) -> None:
     """Intervals of every test from the calibrations a table carries (per mode)."""
+    tests = with_full_open_areas(tests)
     conditions = [t.conditions.replace(filling_time=None) for t in tests]
     for mode, calibration in calibrations.items():
         bounds = calibration.intervals(conditions, level, options)["max_force"]

@@ -13,61 +13,36 @@ sources, resampled together ``resamples`` times:
   knots, penalty and monotone constraint
   (:func:`~parashock.extraction.areafit.resample_fits`);
 - **filling time**: t_f read from film is uncertain by a few percent
-  (:data:`FILLING_TIME_ERROR`); each resample draws its t_f error and takes the
-  functions extracted at that t_f, interpolated between extractions at 0, +-1 and
-  +-2 standard deviations.
+  (:data:`~parashock.options.FILLING_TIME_ERROR`); each resample draws its t_f
+  error and takes the functions extracted at that t_f, interpolated between
+  extractions at 0, +-1 and +-2 standard deviations.
 
 The three changes add; the band is the extracted function minus the pointwise
 percentiles of the changes (the basic bootstrap interval), its two sides widened
-about the function by :data:`BAND_CALIBRATION`: the bootstrap holds the noise of
-the record and the uncertainty of its t_f, not the bias of the smoothing nor the
-model's own error.
+about the function by :data:`~parashock.options.BOOTSTRAP_CALIBRATION`: the
+bootstrap holds the noise of the record and the uncertainty of its t_f, not the bias
+of the smoothing nor the model's own error. The level, resamples, seed and t_f error
+are a :class:`~parashock.options.BandOptions`; the calibrated constants live in
+:mod:`parashock.options`.
 """
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 from numpy.polynomial import Chebyshev
 from numpy.polynomial.chebyshev import chebvander
 
 from parashock.extraction.areafit import resample_fits
+from parashock.extraction.steps import (
+    blend_near_start,
+    canopy_and_inflow,
+    paper_extract,
+    velocity_grid,
+)
+from parashock.options import BOOTSTRAP_CALIBRATION, FORCE_BLOCK_FRACTION, BandOptions
+from parashock.physics.geometry import CanopyGeometry
 
-__all__ = [
-    "BAND_LEVEL",
-    "BAND_RESAMPLES",
-    "BAND_SEED",
-    "FILLING_TIME_ERROR",
-    "FORCE_BLOCK_FRACTION",
-    "BAND_CALIBRATION",
-    "extraction_bands",
-]
-
-BAND_LEVEL = 0.9
-"""Default level of the bands. [-]"""
-
-BAND_RESAMPLES = 200
-"""Default number of bootstrap resamples: the 5 % and 95 % points from 200 draws
-move by about 0.3 standard deviations from one seed to another. [-]"""
-
-BAND_SEED = 2026
-"""Seed of the bootstrap: a band is reproducible. [-]"""
-
-FILLING_TIME_ERROR = 0.03
-"""Relative standard deviation of a recorded filling time: t_f is read from film as
-the first frame at full inflation, to a frame or two in a few dozen, and test
-reports round it. Clipped at two standard deviations. [-]"""
-
-FORCE_BLOCK_FRACTION = 0.1
-"""Blocks of the force residuals' bootstrap, as a fraction of the fill's samples. [-]"""
-
-BAND_CALIBRATION = 2.75
-"""The bootstrap band's sides are widened about the function by this factor,
-calibrated on known truth: it makes the 90 % band of phi cover 90 % of the true phi
-at the points 0.2 <= T <= 0.95 of the 32 realistic records of seed 2026
-(``datasets/usaf-realistic``; 0.59 with the bootstrap's own band, 0.83 with a
-factor of 2). Checked on the 32 of seed 2027 (docs: the README). [-]"""
+__all__ = ["extraction_bands"]
 
 _MAX_FORCE_SAMPLES = 20000
 """Longer fills are thinned to this many force samples for the bootstrap (every
@@ -109,59 +84,34 @@ def _force_velocity_changes(result, grid, rng, resamples):
 
 def _at_filling_times(result, errors):
     """Area and inflow functions extracted with t_f (1 + e) for each node e."""
-    from parashock.extraction.pipeline import extract
-
     record = result.record
     tf = result.settings["filling_time"]
-    settings = result.settings
+    extraction = result.extraction.replace(grid=result.table["T"].to_numpy())
     areas, inflows = [], []
     for e in errors:
         if e == 0:
             areas.append(result.table["area_ratio"].to_numpy())
             inflows.append(result.table["inflow_ratio"].to_numpy())
             continue
-        shifted = replace(
-            record, conditions=record.conditions.replace(filling_time=tf * (1 + e))
+        # the record as measured (its Sp_max kept), with a shifted t_f
+        shifted = record.replace(
+            conditions=record.conditions.replace(filling_time=tf * (1 + e))
         )
-        other = extract(
-            shifted,
-            grid=result.table["T"].to_numpy(),
-            force_degree=settings["force_degree"],
-            max_degree=settings["max_degree"],
-            velocity=settings["velocity"],
-            area_monotone=settings["area_monotone"],
-            blend_below=result.blend_below,
-            options=result.options,
-            max_area_start=settings["max_area_start"],
-            method="paper",
-        )
+        other = paper_extract(shifted, extraction, result.options)
         areas.append(other.table["area_ratio"].to_numpy())
         inflows.append(other.table["inflow_ratio"].to_numpy())
     return np.array(areas), np.array(inflows)
 
 
-def extraction_bands(
-    result,
-    *,
-    level: float = BAND_LEVEL,
-    resamples: int = BAND_RESAMPLES,
-    filling_time_error: float = FILLING_TIME_ERROR,
-    seed: int = BAND_SEED,
-) -> dict[str, np.ndarray]:
-    """Pointwise bands of a(T), v/v_s and phi(T) of one extraction.
+def extraction_bands(result, bands: BandOptions | None = None) -> dict[str, np.ndarray]:
+    """Pointwise bands of a(T), v/v_s and phi(T) of one paper extraction.
 
     Parameters
     ----------
     result : ExtractionResult
-        The extraction (its record, fits and settings).
-    level : float, optional
-        Level of the band, in (0, 1). [-]
-    resamples : int, optional
-        Bootstrap resamples.
-    filling_time_error : float, optional
-        Relative standard deviation of the recorded t_f (0: t_f taken as exact). [-]
-    seed : int, optional
-        Seed of the bootstrap.
+        The extraction (its record, fits, options and settings).
+    bands : BandOptions, optional
+        Level, resamples, seed and t_f error (default ``BandOptions()``).
 
     Returns
     -------
@@ -170,19 +120,15 @@ def extraction_bands(
         ``velocity_ratio_high``, ``inflow_ratio_low``, ``inflow_ratio_high`` on the
         extraction's grid.
     """
-    from parashock.extraction.pipeline import (
-        _blend_near_start,
-        _canopy_and_inflow,
-        _velocity_grid,
-    )
-    from parashock.physics.geometry import CanopyGeometry
-
-    rng = np.random.default_rng(seed)
+    bands = BandOptions() if bands is None else bands
+    level, resamples = bands.level, bands.resamples
+    filling_time_error = bands.filling_time_error
+    rng = np.random.default_rng(bands.seed)
     table = result.table
     grid = table["T"].to_numpy()
     c = result.record.conditions
     tf = result.settings["filling_time"]
-    v_grid = _velocity_grid(grid, result.blend_below)
+    v_grid = velocity_grid(grid, result.blend_below)
     on_grid = np.searchsorted(v_grid, grid)
     v_nominal = result.velocity.velocity
     dv = _force_velocity_changes(result, v_grid, rng, resamples)
@@ -212,11 +158,11 @@ def extraction_bands(
             return fit.derivative(T) / full
 
         velocity = np.maximum(velocity, 1e-9 * c.snatch_velocity)
-        a, *_, phi = _canopy_and_inflow(
+        a, *_, phi = canopy_and_inflow(
             v_grid, velocity, area, area_rate, geometry, c, tf, label
         )
         with np.errstate(invalid="ignore"):
-            phi_grid, _ = _blend_near_start(grid, v_grid, phi, result.blend_below, label)
+            phi_grid, _ = blend_near_start(grid, v_grid, phi, result.blend_below, label)
         return a[on_grid], phi_grid
 
     a_ref, phi_ref = functions(result.area_fit, v_nominal)
@@ -240,6 +186,6 @@ def extraction_bands(
         ("inflow_ratio", phi0, phi_b),
     ):
         low, high = np.percentile(change, [tail, 100 - tail], axis=0)
-        out[f"{name}_low"] = centre - BAND_CALIBRATION * high
-        out[f"{name}_high"] = centre - BAND_CALIBRATION * low
+        out[f"{name}_low"] = centre - BOOTSTRAP_CALIBRATION * high
+        out[f"{name}_high"] = centre - BOOTSTRAP_CALIBRATION * low
     return out

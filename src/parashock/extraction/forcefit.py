@@ -17,10 +17,10 @@ from numpy.polynomial import Chebyshev
 from numpy.polynomial.chebyshev import chebvander
 
 from parashock.exceptions import ExtractionError, FitError, FitWarning, OptionsError
+from parashock.options import DEGREE_CRITERIA
 
-__all__ = ["ForceFit", "fit_force", "degree_cap", "DEGREE_CRITERIA", "DEGREE_LIMIT"]
+__all__ = ["ForceFit", "fit_force", "degree_cap", "DEGREE_LIMIT"]
 
-DEGREE_CRITERIA = ("bic", "aic", "cv")
 
 SAMPLES_PER_COEFFICIENT = 8
 """The first degree cap leaves this many samples per coefficient. [-]"""

@@ -8,15 +8,22 @@ each test's own: the plateau its film shows once the fill is over.
 Order of precedence: the record header's ``full_open_area`` (a ratio of S0 or an
 area), else the film plateau (:func:`plateau_area`), else the canopy model's
 0.420 S0.
+
+Reading a record computes none of this: :func:`with_full_open_area` is the one step
+every consumer of records (extraction, validation, intervals, the command line)
+takes, and it returns a new record with the measured Sp_max in its conditions.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from parashock.io.fields import warn_full_open_area
+
 __all__ = [
     "plateau_area",
     "full_open_area_ratio",
+    "with_full_open_area",
     "PLATEAU_MIN_FRAMES",
     "PLATEAU_OUTLIER",
     "SOURCES",
@@ -92,3 +99,42 @@ def full_open_area_ratio(record) -> tuple[float | None, str]:
     if not frames:
         return None, "model"
     return area / c.nominal_area, "film"
+
+
+def with_full_open_area(record):
+    """The record with its measured full-open area in its conditions.
+
+    The step every consumer of a record takes before the method uses its
+    conditions (:func:`full_open_area_ratio`'s order of precedence). A measured
+    Sp_max/S0 outside the plausible range warns
+    (:class:`~parashock.exceptions.PlausibilityWarning`), naming the test.
+
+    Parameters
+    ----------
+    record : TestRecord
+        A record as read.
+
+    Returns
+    -------
+    TestRecord
+        ``record`` itself when the step has run on it already (its
+        ``full_open_area_source`` is set); else a copy with
+        ``full_open_area_source`` set and, for ``"film"``, the plateau's
+        Sp_max / S0 as ``conditions.full_open_area_ratio``. The data are shared,
+        not copied.
+    """
+    if record.full_open_area_source is not None:
+        return record
+    ratio, source = full_open_area_ratio(record)
+    if source != "film":
+        return record.replace(full_open_area_source=source)
+    warn_full_open_area(ratio, f"record '{record.test_id}' ({record.source}), film")
+    return record.replace(
+        conditions=record.conditions.replace(full_open_area_ratio=ratio),
+        full_open_area_source=source,
+    )
+
+
+def with_full_open_areas(records) -> list:
+    """:func:`with_full_open_area` of every record (peak-only rows pass as they are)."""
+    return [with_full_open_area(r) for r in records]

@@ -42,7 +42,9 @@ from scipy.interpolate import PchipInterpolator
 
 from parashock.exceptions import ExtractionError
 from parashock.extraction.areafit import AREA_AFTER_FILL
+from parashock.extraction.steps import full_open_ratio
 from parashock.functions import InputFunctions
+from parashock.options import COVARIANCE_CALIBRATION
 from parashock.physics.geometry import CanopyGeometry
 
 __all__ = [
@@ -53,18 +55,7 @@ __all__ = [
     "FORCE_FLOOR",
     "FORCE_EFFECTIVE_SAMPLES",
     "SMOOTHNESS",
-    "BAND_CALIBRATION",
-    "EXTRACTION_METHODS",
-    "DEFAULT_EXTRACTION",
 ]
-
-EXTRACTION_METHODS = ("paper", "joint")
-
-DEFAULT_EXTRACTION = "joint"
-"""The extraction the command line and :func:`~parashock.extraction.extract` use:
-the more accurate on the realistic records (``datasets/usaf-realistic``, median of
-the per-test worst phi error on 0.2 <= T <= 0.95: 0.036 joint, 0.058 paper; worst
-0.083 and 0.115), at about 0.5 s a record (in lockstep; 3.4 s alone) against 0.1 s."""
 
 JOINT_NODES = 9
 """Nodes of ln phi over 0 <= T <= 1 (phi(0) = 1 is the first). [-]"""
@@ -86,15 +77,6 @@ SMOOTHNESS = 0.1
 MODEL_GRID = np.round(np.linspace(0.0, 1.0, 51), 12)
 """T grid of the fitted model's functions (0.02 steps: the inflow function has
 :data:`JOINT_NODES` nodes, and the batch solver's steps follow the grid). [-]"""
-
-BAND_CALIBRATION = 2.25
-"""The joint bands' half-widths are the covariance's times this factor. The
-covariance holds the noise the residuals show; the model's own error (a single
-body for a two-body opening, nine nodes for phi) and residuals correlated over the
-fill make the real uncertainty larger. The factor is calibrated on known truth: it
-makes the 90 % band cover 90 % of the true phi at the points 0.2 <= T <= 0.95 of the
-32 realistic records of seed 2026 (0.60 with the covariance's own band; 0.86 with a
-factor of 2). Checked on the 32 of seed 2027 (docs: the README). [-]"""
 
 _STEP = 1e-4
 """Forward-difference step of the Jacobian, on the log parameters. [-]"""
@@ -307,7 +289,7 @@ def joint_extract_many(
         mean square per degree of freedom, the force residuals counting as
         :data:`FORCE_EFFECTIVE_SAMPLES`) carried to the functions to first order:
         normal intervals (of ln phi for phi), widened by
-        :data:`BAND_CALIBRATION`.
+        :data:`~parashock.options.COVARIANCE_CALIBRATION`.
     errors : {"raise", "report"}, optional
         A test whose model fails: raise, or put the :class:`ExtractionError` in
         its place in the list.
@@ -407,7 +389,7 @@ def _add_bands(table, state, x, problem, options, level):
             (other["velocity_ratio"].to_numpy() - table["velocity_ratio"].to_numpy())
             / _STEP
         )
-    z = BAND_CALIBRATION * float(norm.ppf(0.5 + level / 2))
+    z = COVARIANCE_CALIBRATION * float(norm.ppf(0.5 + level / 2))
     for name, gradient, kind in (
         ("inflow_ratio", np.array(g_phi), "log"),
         ("area_ratio", np.array(g_a), "linear"),
@@ -425,8 +407,6 @@ def _add_bands(table, state, x, problem, options, level):
 
 def _table(h, functions, paper, c, options, tf):
     """The extraction table of the fitted model on the paper's grid (model T)."""
-    from parashock.extraction.pipeline import full_open_ratio
-
     grid = paper.table["T"].to_numpy()
     T = np.asarray(h["T"])
     order = np.argsort(T, kind="stable")

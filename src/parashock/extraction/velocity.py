@@ -21,12 +21,10 @@ from scipy.integrate import solve_ivp
 
 from parashock.conditions import Conditions
 from parashock.exceptions import ExtractionError, OptionsError
-from parashock.options import ModelOptions
+from parashock.options import VELOCITY_METHODS, ModelOptions
 from parashock.physics.dynamics import Cases, initial_phase_end, mass_terms
 
-__all__ = ["VelocityHistory", "impulse_velocity", "VELOCITY_METHODS"]
-
-VELOCITY_METHODS = ("load_equation", "paper_eq7")
+__all__ = ["VelocityHistory", "impulse_velocity"]
 
 
 @dataclass

@@ -14,25 +14,11 @@ from parashock.options import ModelOptions
 __all__ = [
     "ForwardResult",
     "BatchResult",
-    "HISTORY_COLUMNS",
     "EXTRAPOLATED_FILLING_DISTANCE",
     "EXTRAPOLATED_FILLING_TIME",
     "extrapolation_note",
     "history_columns",
 ]
-
-#: Columns of a force-time history, with the kind of quantity of each.
-HISTORY_COLUMNS = {
-    "t": "time",
-    "T": "dimensionless",
-    "velocity": "velocity",
-    "trajectory_angle": "angle",
-    "projected_area": "area",
-    "area_ratio": "dimensionless",
-    "included_mass": "mass",
-    "apparent_mass": "mass",
-    "force": "force",
-}
 
 
 def history_columns(T, velocity, angle, area, area_ratio, included, apparent, force, tf):

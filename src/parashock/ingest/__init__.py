@@ -1,17 +1,24 @@
 """Import of raw test data: acquisition logs, film tables and test sheets to records.
 
 - :mod:`~parashock.ingest.logs`: delimited text, ``.xlsx`` and NI ``.tdms`` logs read
-  as tables (delimiter sniffed, decimal comma, preamble, units rows);
+  as tables (delimiter sniffed, decimal comma, preamble, units rows), through
+  :mod:`~parashock.ingest.rawtables`, :mod:`~parashock.ingest.textlogs`,
+  :mod:`~parashock.ingest.workbooks` and :mod:`~parashock.ingest.tdmslogs`;
 - :mod:`~parashock.ingest.timebase`: the log's clock (of several, the strictly
   increasing one; whole seconds and a counter; Unix time made relative), and the
-  record's time zero (snatch-force peak, line stretch);
+  record's time zero (snatch-force peak, line stretch), through
+  :mod:`~parashock.ingest.clocktext`, :mod:`~parashock.ingest.clocks` and
+  :mod:`~parashock.ingest.snatch`;
 - :mod:`~parashock.ingest.events`: the openings of a whole-flight log (free fall,
   snatch, a load carried), each timed from its own snatch and cropped where the load
   settles;
 - :mod:`~parashock.ingest.film`: film tables (frames, averaged diameter readings)
   and the filling time read off the film;
 - :mod:`~parashock.ingest.importer`: :func:`import_test` and
-  :func:`import_campaign`.
+  :func:`import_campaign`, through :mod:`~parashock.ingest.sheet` (the test sheet),
+  :mod:`~parashock.ingest.force` (the riser force of a log),
+  :mod:`~parashock.ingest.scan` (a log read whole), :mod:`~parashock.ingest.record`
+  (one test to a record) and :mod:`~parashock.ingest.campaign` (a manifest).
 """
 
 from parashock.ingest.events import Event, find_events, format_events

@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from parashock.exceptions import MissingFieldError, OptionsError, UnitError, ValueRangeError
+from parashock.ingest.clocktext import increasing
 from parashock.ingest.logs import RawTable, fold_name, read_log
-from parashock.ingest.timebase import TIME_NAMES, _increasing, parse_rate
+from parashock.ingest.timebase import TIME_NAMES, parse_rate
 from parashock.units import parse_unit, to_si
 
 __all__ = [
@@ -173,7 +174,7 @@ def _film_time(table, by_fold, frame_rate, frame_zero) -> np.ndarray:
     time = next((by_fold[n] for n in TIME_NAMES if n in by_fold), None)
     if time is not None:
         seconds = to_si(table.numbers(time), _unit(time, "time", table), "time")
-        return _increasing(seconds, table, time.name)
+        return increasing(seconds, table, time.name)
     frame = next((by_fold[n] for n in _FRAME_NAMES if n in by_fold), None)
     if frame is None:
         raise MissingFieldError(
@@ -188,7 +189,7 @@ def _film_time(table, by_fold, frame_rate, frame_zero) -> np.ndarray:
         )
     rate = parse_rate(frame_rate, "--frame-rate")
     frames = table.numbers(frame)
-    return _increasing((frames - float(frame_zero)) / rate, table, frame.name)
+    return increasing((frames - float(frame_zero)) / rate, table, frame.name)
 
 
 def film_filling_time(time: np.ndarray, area: np.ndarray) -> tuple[float, float, int]:

@@ -19,7 +19,6 @@ from parashock.exceptions import (
 
 __all__ = [
     "RECORD_MAGIC",
-    "COLUMNS",
     "COLUMN_ALIASES",
     "KEY_PATTERN",
     "LABEL_PATTERN",
@@ -37,15 +36,6 @@ __all__ = [
 ]
 
 RECORD_MAGIC = "# parashock record v1"
-
-
-#: Kind of quantity of each table column of a record.
-COLUMNS: dict[str, str] = {
-    "time": "time",
-    "force": "force",
-    "projected_area": "area",
-    "projected_diameter": "length",
-}
 
 
 #: Column names found in test reports, mapped to parashock's names.
@@ -177,12 +167,12 @@ def quote_cell(cell: str) -> str:
 
 def check_extra_unit(unit: str, name: str, source, line) -> str:
     """An extra column's unit must be one pint knows (its dimension is free)."""
-    from parashock.units import _parse_units
+    from parashock.units import parse_units
 
     text = unit.strip()
     if text:
         try:
-            _parse_units(text)
+            parse_units(text)
         except Exception:
             raise UnitError(
                 f"unknown unit '{text}'", source=source, line=line, field=name

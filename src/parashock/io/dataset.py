@@ -17,8 +17,9 @@ from parashock.io.atomic import check_not_input, write_files
 from parashock.io.csvtext import safe_name
 from parashock.io.hdf5 import is_hdf5_path, read_hdf5, write_hdf5
 from parashock.io.matrix_csv import TestMatrix, format_matrix
-from parashock.io.record_csv import TestRecord, format_record
+from parashock.io.record_write import format_record
 from parashock.io.records import read_csv_file
+from parashock.records import TestRecord
 
 __all__ = ["Dataset", "read_dataset", "write_dataset", "dataset_files"]
 

@@ -432,3 +432,36 @@ def warn_implausible(conditions, *, source=None, lines=None) -> None:
                 PlausibilityWarning,
                 stacklevel=3,
             )
+
+
+def record_from_parts(header, table, units, labels, *, source=None, lines=None):
+    """A record from its parts as read, its SI conditions taken from the header.
+
+    Parameters
+    ----------
+    header : dict of str to str
+        Header keys and values as written.
+    table : pandas.DataFrame or None
+        Samples in the source's units (``None`` for a matrix row).
+    units, labels : dict of str to str
+        Unit and source name of each column.
+    source : str, optional
+        Where the record came from, for messages.
+    lines : dict of str to int, optional
+        Line of each header key in ``source``.
+
+    Returns
+    -------
+    TestRecord
+        The header's conditions and ``max_force`` in SI; nothing is computed from
+        the samples (the film's full-open area is the extraction's step,
+        :func:`parashock.extraction.fullopen.with_full_open_area`).
+    """
+    from parashock.records import TestRecord
+
+    lines = lines or {}
+    conditions = conditions_from_fields(header, source=source, lines=lines)
+    stated = read_quantity(header, "max_force", source=source, lines=lines)
+    return TestRecord(
+        header, table, units, labels, conditions, source, lines, stated_max_force=stated
+    )

@@ -25,8 +25,9 @@ import numpy as np
 import pandas as pd
 
 from parashock.exceptions import FileFormatError
+from parashock.io.fields import record_from_parts
 from parashock.io.matrix_csv import TestMatrix, matrix_records
-from parashock.io.record_csv import TestRecord
+from parashock.records import TestRecord
 
 __all__ = ["HDF5_MAGIC", "read_hdf5", "write_hdf5", "is_hdf5_path"]
 
@@ -57,7 +58,7 @@ def write_hdf5(records: list[TestRecord], matrices: list[TestMatrix], path) -> P
     """
     import h5py
 
-    from parashock import __version__
+    from parashock._version import __version__
     from parashock.io.atomic import atomic_write
 
     def write(tmp: Path) -> None:
@@ -198,7 +199,7 @@ def _read_record(group, where: str) -> TestRecord:
     # the samples held to the CSV reader's rules: time finite and increasing, areas
     # not negative, every value finite in SI and within the samples' limits
     check_record_samples(table, units, labels, where)
-    record = TestRecord.from_parts(header, table, units, labels, source=where)
+    record = record_from_parts(header, table, units, labels, source=where)
     check_record_samples(record, units, labels, where)
     return record
 

@@ -29,8 +29,8 @@ from parashock.io.csvtext import (
     read_text,
     split_row,
 )
-from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS
-from parashock.io.record_csv import TestRecord
+from parashock.io.fields import QUANTITY_FIELDS, TEXT_FIELDS, record_from_parts
+from parashock.records import TestRecord
 from parashock.units import parse_unit
 
 __all__ = [
@@ -105,9 +105,7 @@ def matrix_records(
                 header[key] = f"{format_number(float(value))} {unit}".strip()
         line = row_lines[i]
         lines = dict.fromkeys(header, line)
-        records.append(
-            TestRecord.from_parts(header, None, {}, {}, source=source, lines=lines)
-        )
+        records.append(record_from_parts(header, None, {}, {}, source=source, lines=lines))
     return records
 
 

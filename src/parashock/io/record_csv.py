@@ -1,254 +1,54 @@
-"""Test records: ``# parashock record v1`` CSV files, read and written.
+"""Test records: ``# parashock record v1`` CSV files, read.
 
 A record is one test: ``# key: value`` header lines, then a table whose column
 headers carry their units in brackets (``force [lbf]``). Area samples (film) may be
 sparser than force samples: empty cells are missing values. See the format's
 description in the docs ("Record formats").
 
-Readers return :class:`TestRecord` objects that hold both the data as written (in
-the source's units, so that writing back is lossless) and the SI traces the physics
-uses.
+Readers return :class:`~parashock.records.TestRecord` objects that hold both the
+data as written (in the source's units, so that writing back is lossless) and the SI
+traces the physics uses. Long, well-formed tables take the bulk path
+(:mod:`parashock.io.record_bulk`); writing is :mod:`parashock.io.record_write`.
 """
 
 from __future__ import annotations
 
-import io
 import math
 import warnings
-from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from parashock.conditions import DEFAULT_DRAG_COEFFICIENT, Conditions
 from parashock.exceptions import (
     HeaderError,
     MissingFieldError,
-    RecordFormatError,
     TableError,
     ValueRangeError,
 )
 from parashock.io.csvtext import (
-    COLUMNS,
     KEY_PATTERN,
     RECORD_MAGIC,
     canonical_column,
     check_extra_unit,
     check_text,
-    format_number,
     parse_label,
     parse_number,
-    quote_cell,
     read_bytes,
     split_row,
 )
-from parashock.io.fields import conditions_from_fields
-from parashock.units import STANDARD_GRAVITY, from_si, parse_unit, to_si, unit_table
+from parashock.io.fields import record_from_parts
+from parashock.io.record_bulk import numeric_body, samples_valid
+from parashock.records import COLUMNS, TestRecord
+from parashock.units import parse_unit, to_si
 
 __all__ = [
-    "record_header",
-    "record_from_result",
-    "TestRecord",
     "parse_record",
     "read_record",
-    "format_record",
-    "write_record",
-    "make_record",
+    "check_record_samples",
+    "SAMPLE_LIMITS",
+    "RECORD_SPAN",
 ]
-
-
-@dataclass(eq=False)
-class TestRecord:
-    """One test: its header, its table and its SI conditions.
-
-    Attributes
-    ----------
-    header : dict of str to str
-        Every header key with its value as written, in file order (unknown keys
-        included). For a test-matrix row, the row's cells written as
-        ``"<number> <unit>"``.
-    table : pandas.DataFrame or None
-        The samples in the source's units, with parashock's column names
-        (``time``, ``force``, ``projected_area`` or ``projected_diameter``, and
-        any extra columns); NaN marks an empty cell. ``None`` for a matrix row.
-    units : dict of str to str
-        Unit of each column as written in the source.
-    labels : dict of str to str
-        Name of each column as written in the source (before the unit).
-    conditions : Conditions
-        The test conditions in SI. Their ``full_open_area_ratio`` is the header's
-        ``full_open_area``, else the film's full-open plateau (see
-        :mod:`parashock.extraction.fullopen`), else ``None`` (the model's 0.420).
-    source : str or None
-        The file the record was read from.
-    """
-
-    __test__ = False  # not a pytest test class
-
-    header: dict[str, str]
-    table: pd.DataFrame | None
-    units: dict[str, str]
-    labels: dict[str, str]
-    conditions: Conditions
-    source: str | None = None
-    lines: dict[str, int] = field(default_factory=dict, repr=False)
-
-    @classmethod
-    def from_parts(cls, header, table, units, labels, *, source=None, lines=None):
-        """A record from its parts as read, its SI conditions taken from the header.
-
-        Parameters
-        ----------
-        header : dict of str to str
-            Header keys and values as written.
-        table : pandas.DataFrame or None
-            Samples in the source's units (``None`` for a matrix row).
-        units, labels : dict of str to str
-            Unit and source name of each column.
-        source : str, optional
-            Where the record came from, for messages.
-        lines : dict of str to int, optional
-            Line of each header key in ``source``.
-
-        Returns
-        -------
-        TestRecord
-        """
-        lines = lines or {}
-        conditions = conditions_from_fields(header, source=source, lines=lines)
-        record = cls(header, table, units, labels, conditions, source, lines)
-        return record.with_measured_full_open_area()
-
-    def with_measured_full_open_area(self) -> TestRecord:
-        """The record with the film's full-open area in its conditions (if measured).
-
-        A measured Sp_max/S0 outside the plausible range warns, naming the test.
-        """
-        from parashock.extraction.fullopen import full_open_area_ratio
-        from parashock.io.fields import warn_full_open_area
-
-        ratio, source = full_open_area_ratio(self)
-        self.__dict__["full_open_area_source"] = source  # the cached property's value
-        if source != "film":
-            return self
-        warn_full_open_area(ratio, f"record '{self.test_id}' ({self.source}), film")
-        self.conditions = self.conditions.replace(full_open_area_ratio=ratio)
-        return self
-
-    @cached_property
-    def full_open_area_source(self) -> str:
-        """Where the conditions' Sp_max came from: header, film or model."""
-        from parashock.extraction.fullopen import full_open_area_ratio
-
-        return full_open_area_ratio(self)[1]
-
-    @property
-    def test_id(self) -> str:
-        """The test's identifier."""
-        return self.header["test_id"].strip()
-
-    @property
-    def metadata(self) -> dict[str, str]:
-        """The header as written (alias of :attr:`header`)."""
-        return self.header
-
-    @cached_property
-    def data(self) -> pd.DataFrame:
-        """The samples in SI: ``time`` [s], ``force`` [N], ``projected_area`` [m^2].
-
-        ``projected_area`` is computed from ``projected_diameter`` when the record
-        gives the diameter. Missing samples are NaN.
-        """
-        if self.table is None:
-            return pd.DataFrame({"time": np.array([], dtype=float)})
-        out = {}
-        for name in self.table.columns:
-            kind = COLUMNS.get(name)
-            values = self.table[name].to_numpy(dtype=float)
-            if kind is None:
-                out[name] = values
-            elif name == "projected_diameter":
-                diameter = to_si(values, self.units[name], "length")
-                out["projected_area"] = np.pi * diameter**2 / 4
-            else:
-                out[name] = to_si(values, self.units[name], kind)
-        return pd.DataFrame(out, copy=False)
-
-    @property
-    def has_force(self) -> bool:
-        """Whether the record has force samples."""
-        return "force" in self.data and bool(np.isfinite(self.data["force"]).any())
-
-    @property
-    def has_area(self) -> bool:
-        """Whether the record has projected-area (or diameter) samples."""
-        return "projected_area" in self.data and bool(
-            np.isfinite(self.data["projected_area"]).any()
-        )
-
-    def force_trace(self) -> tuple[np.ndarray, np.ndarray]:
-        """Force samples ``(time [s], force [N])`` without missing values."""
-        if not self.has_force:
-            return np.array([]), np.array([])
-        t = self.data["time"].to_numpy()
-        f = self.data["force"].to_numpy()
-        keep = np.isfinite(f)
-        if keep.all():  # a force sample in every row: the columns themselves
-            return t, f
-        return t[keep], f[keep]
-
-    def area_trace(self) -> tuple[np.ndarray, np.ndarray]:
-        """Area samples ``(time [s], projected area [m^2])`` without missing values."""
-        if not self.has_area:
-            return np.array([]), np.array([])
-        t = self.data["time"].to_numpy()
-        s = self.data["projected_area"].to_numpy()
-        keep = np.isfinite(s)
-        return t[keep], s[keep]
-
-    @property
-    def max_force(self) -> float | None:
-        """Measured maximum force: the history's peak, else ``max_force``. [N]"""
-        if self.has_force:
-            return float(np.max(self.force_trace()[1]))
-        text = self.header.get("max_force")
-        if text and text.strip():
-            from parashock.io.fields import read_quantity
-
-            return read_quantity(self.header, "max_force", source=self.source)
-        return None
-
-    @property
-    def peak_time(self) -> float | None:
-        """Time of the measured force peak (histories only). [s]"""
-        if not self.has_force:
-            return None
-        t, f = self.force_trace()
-        return float(t[int(np.argmax(f))])
-
-    def __eq__(self, other) -> bool:  # records are equal when their contents are
-        if not isinstance(other, TestRecord):
-            return NotImplemented
-        if self.header != other.header or self.units != other.units:
-            return False
-        if (self.table is None) != (other.table is None):
-            return False
-        if self.table is None:
-            return True
-        if list(self.table.columns) != list(other.table.columns):
-            return False
-        return all(
-            np.array_equal(
-                self.table[c].to_numpy(dtype=float),
-                other.table[c].to_numpy(dtype=float),
-                equal_nan=True,
-            )
-            for c in self.table.columns
-        )
-
-    __hash__ = None
 
 
 def _parse_table(
@@ -447,7 +247,7 @@ def _parse_header(lines, source):
 
 
 def _record(header, header_lines, table, units, labels, source, table_line):
-    record = TestRecord.from_parts(
+    record = record_from_parts(
         header, table, units, labels, source=source, lines=header_lines
     )
     _check_finite_si(record, labels, table_line, source)
@@ -544,12 +344,6 @@ def parse_record(buffer, source: str | None = None) -> TestRecord:
     return _record(header, header_lines, table, units, labels, source, i + 1)
 
 
-_NUMERIC_BYTES = np.zeros(256, dtype=bool)
-_NUMERIC_BYTES[np.frombuffer(b"0123456789.,eE+- \t\r\n", dtype=np.uint8)] = True
-_BLOCK = 1 << 22  # bytes checked at a time: bounded temporaries on long records
-_CHUNK_ROWS = 1 << 17  # rows parsed at a time, into one preallocated array
-
-
 def _parse_record_fast(raw: bytes, source) -> TestRecord | None:
     """A well-formed record's table parsed in bulk, in memory bounded by the file's.
 
@@ -576,73 +370,11 @@ def _parse_record_fast(raw: bytes, source) -> TestRecord | None:
             break
     header, header_lines, i = _parse_header(head, source)
     canon, units, labels = _parse_column_header(head[i], i + 1, source)
-    array = _numeric_body(raw, position, len(canon))
-    if array is None or not _samples_valid(array, canon):
+    array = numeric_body(raw, position, len(canon))
+    if array is None or not samples_valid(array, canon):
         return None
     table = pd.DataFrame(array, columns=canon, copy=False)
     return _record(header, header_lines, table, units, labels, source, i + 1)
-
-
-def _numeric_body(raw: bytes, offset: int, width: int) -> np.ndarray | None:
-    """The rows after ``offset`` as a float array, or ``None`` where not plain numbers."""
-    view = np.frombuffer(raw, dtype=np.uint8, offset=offset) if offset < len(raw) else None
-    if view is None:
-        return None
-    for begin in range(0, view.size, _BLOCK):
-        if not _NUMERIC_BYTES[view[begin : begin + _BLOCK]].all():
-            return None
-    buffer = io.BytesIO(raw)
-    buffer.seek(offset)
-    array = np.empty((raw.count(b"\n", offset) + 1, width))  # rows at most
-    try:
-        with warnings.catch_warnings():
-            # a row of another width: pandas warns and pads; the line-by-line parser
-            # names the line instead
-            warnings.simplefilter("error", pd.errors.ParserWarning)
-            return _read_chunks(buffer, width, array, raw, offset)
-    except (ValueError, pd.errors.ParserError, pd.errors.ParserWarning):
-        return None
-
-
-def _read_chunks(buffer, width: int, array: np.ndarray, raw: bytes, offset: int):
-    """The body's rows into ``array``, chunk by chunk, or None where not regular."""
-    rows = 0
-    try:
-        with pd.read_csv(
-            buffer,
-            header=None,
-            names=range(width),
-            dtype="float64",
-            na_values=[""],
-            keep_default_na=False,
-            engine="c",
-            index_col=False,
-            skip_blank_lines=True,
-            chunksize=_CHUNK_ROWS,
-        ) as reader:
-            for chunk in reader:
-                array[rows : rows + len(chunk)] = chunk.to_numpy(dtype=float)
-                rows += len(chunk)
-    except (ValueError, pd.errors.ParserError):
-        return None
-    array = array[:rows]
-    commas = raw.count(b",", offset)
-    if array.shape[0] == 0 or commas != array.shape[0] * (width - 1):
-        return None  # a row with too few or too many cells
-    if np.isinf(array).any():
-        return None  # an overflowing exponent: the line-by-line parser names it
-    return array
-
-
-def _samples_valid(array: np.ndarray, canon: list[str]) -> bool:
-    """Time present and strictly increasing; areas and diameters not negative."""
-    time = array[:, canon.index("time")]
-    if np.isnan(time).any() or np.any(np.diff(time) <= 0):
-        return False
-    for key in ("projected_area", "projected_diameter"):
-        if key in canon and np.any(array[:, canon.index(key)] < 0):
-            return False
-    return True
 
 
 RECORD_SPAN = (0.01, 60.0)
@@ -651,7 +383,6 @@ spans a thousandth of its true length, one in s holding ms a thousand times it. 
 
 
 def _warn_implausible_span(record: TestRecord, line: int) -> None:
-    import warnings
 
     from parashock.exceptions import PlausibilityWarning
 
@@ -689,197 +420,3 @@ def read_record(path) -> TestRecord:
     """
     path = Path(path)
     return parse_record(read_bytes(path), source=str(path))
-
-
-def format_record(record: TestRecord) -> str:
-    """Write a record as CSV text (``# parashock record v1``)."""
-    out = io.StringIO()
-    out.write(RECORD_MAGIC + "\n")
-    for key, value in record.header.items():
-        out.write(f"# {key}: {value}\n")
-    columns = list(record.table.columns)
-    out.write(
-        ",".join(
-            quote_cell(f"{record.labels.get(c, c)} [{record.units.get(c, '')}]")
-            for c in columns
-        )
-        + "\n"
-    )
-    arrays = [record.table[c].to_numpy(dtype=float) for c in columns]
-    for row in zip(*arrays, strict=True):
-        out.write(",".join(format_number(v) for v in row) + "\n")
-    return out.getvalue()
-
-
-def write_record(record: TestRecord, path) -> Path:
-    """Write a record to ``path`` as CSV, whole or not at all.
-
-    Parameters
-    ----------
-    record : TestRecord
-        A record with a table.
-    path : str or pathlib.Path
-        Destination file.
-
-    Returns
-    -------
-    pathlib.Path
-        The path written.
-    """
-    from parashock.io.atomic import atomic_write_text
-
-    if record.table is None:
-        raise RecordFormatError(
-            "expected a record with a table, found a test-matrix row (write the matrix)",
-            field=record.test_id,
-        )
-    return atomic_write_text(Path(path), format_record(record))
-
-
-def make_record(
-    header: dict[str, str],
-    columns: dict[str, tuple[str, np.ndarray]],
-    *,
-    source: str | None = None,
-) -> TestRecord:
-    """Build a record from header text and unit-tagged columns, validated as on reading.
-
-    Parameters
-    ----------
-    header : dict of str to str
-        Header keys and values as they would be written (``"28 ft"``).
-    columns : dict of str to (str, numpy.ndarray)
-        Column name -> (unit, values); NaN for an empty cell.
-    source : str, optional
-        Name for error messages.
-
-    Returns
-    -------
-    TestRecord
-    """
-    buffer = io.StringIO()
-    buffer.write(RECORD_MAGIC + "\n")
-    for key, value in header.items():
-        buffer.write(f"# {key}: {value}\n")
-    names = list(columns)
-    buffer.write(",".join(f"{n} [{columns[n][0]}]" for n in names) + "\n")
-    arrays = [np.asarray(columns[n][1], dtype=float) for n in names]
-    for row in zip(*arrays, strict=True):
-        buffer.write(",".join(format_number(v) for v in row) + "\n")
-    return parse_record(buffer.getvalue(), source=source or header.get("test_id"))
-
-
-def _exact_quantity(value_si: float, kind: str, units: str) -> str:
-    """``"8.5344 m"``: an SI value in the unit of ``kind``, written in round-trip form."""
-    unit = unit_table(units)[kind]
-    return f"{float(from_si(value_si, unit, kind))!r} {unit}".strip()
-
-
-def record_header(
-    conditions,
-    test_id: str,
-    *,
-    filling_time: float | None = None,
-    units: str = "imperial",
-    extra: dict[str, str] | None = None,
-) -> dict[str, str]:
-    """Header fields of a record for a case, every quantity with its unit.
-
-    Parameters
-    ----------
-    conditions : Conditions
-        The case.
-    test_id : str
-        The test's id.
-    filling_time : float, optional
-        The filling time to record (default the conditions'). [s]
-    units : {"imperial", "si"}, optional
-        Units to write.
-    extra : dict, optional
-        Further header keys (``parachute``, ``source``, ``notes``...), written first.
-
-    Returns
-    -------
-    dict of str to str
-    """
-    c = conditions
-    header = {"test_id": test_id, **(extra or {})}
-    header["nominal_diameter"] = _exact_quantity(c.nominal_diameter, "length", units)
-    if c.suspension_line_length is not None:
-        header["suspension_line_length"] = _exact_quantity(
-            c.suspension_line_length, "length", units
-        )
-    header["suspended_weight"] = _exact_quantity(c.suspended_weight, "force", units)
-    if c.parachute_mass:
-        header["parachute_weight"] = _exact_quantity(
-            c.parachute_mass * STANDARD_GRAVITY, "force", units
-        )
-    header["snatch_velocity"] = _exact_quantity(c.snatch_velocity, "velocity", units)
-    if c.altitude is not None:
-        header["altitude"] = _exact_quantity(c.altitude, "length", units)
-    else:
-        header["air_density"] = _exact_quantity(c.air_density, "density", units)
-    tf = c.filling_time if filling_time is None else filling_time
-    if tf is not None:
-        header["filling_time"] = _exact_quantity(tf, "time", units)
-    header["trajectory_angle"] = f"{math.degrees(c.trajectory_angle)!r} deg"
-    if c.trajectory != "free":
-        header["trajectory"] = c.trajectory
-    if c.load_drag_area:
-        header["load_drag_area"] = _exact_quantity(c.load_drag_area, "area", units)
-    if c.drag_coefficient != DEFAULT_DRAG_COEFFICIENT:
-        header["drag_coefficient"] = repr(c.drag_coefficient)
-    return header
-
-
-def record_from_result(
-    result,
-    test_id: str,
-    *,
-    film_every: int = 10,
-    units: str = "imperial",
-    filling_time: float | None = None,
-    extra: dict[str, str] | None = None,
-) -> TestRecord:
-    """A noise-free record of a forward solution's history.
-
-    The force column is the history's force at every history time; the projected
-    area is given at every ``film_every``-th time only (empty cells between).
-
-    Parameters
-    ----------
-    result : ForwardResult
-        A forward solution (its history times become the record's times).
-    test_id : str
-        The record's test id.
-    film_every : int, optional
-        One area sample per this many force samples.
-    units : {"imperial", "si"}, optional
-        Units of the record.
-    filling_time : float, optional
-        Filling time to record (default the solution's). [s]
-    extra : dict, optional
-        Further header keys.
-
-    Returns
-    -------
-    TestRecord
-    """
-    h = result.history
-    table = unit_table(units)
-    t = h["t"].to_numpy()
-    force = from_si(h["force"].to_numpy(), table["force"], "force")
-    area = from_si(h["projected_area"].to_numpy(), table["area"], "area").copy()
-    film = np.zeros(t.size, dtype=bool)
-    film[::film_every] = True
-    area[~film] = np.nan
-    tf = result.filling_time if filling_time is None else filling_time
-    header = record_header(
-        result.conditions, test_id, filling_time=tf, units=units, extra=extra
-    )
-    columns = {
-        "time": ("s", t),
-        "force": (table["force"], force),
-        "projected_area": (table["area"], area),
-    }
-    return make_record(header, columns, source=test_id)

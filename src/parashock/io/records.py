@@ -10,7 +10,8 @@ from parashock.exceptions import (
 )
 from parashock.io.csvtext import RECORD_MAGIC, check_text, read_bytes, split_row
 from parashock.io.matrix_csv import TestMatrix, parse_matrix
-from parashock.io.record_csv import TestRecord, parse_record
+from parashock.io.record_csv import parse_record
+from parashock.records import TestRecord
 
 __all__ = ["read_csv_file"]
 

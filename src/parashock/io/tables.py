@@ -1,22 +1,62 @@
-"""Output tables: extraction tables and force-time histories (CSV, units in brackets).
+"""Tables: function tables read and written; extraction tables and histories written.
 
-Both start with a ``# parashock <kind> v1`` line and ``# key: value`` header lines
-(the conditions, fit diagnostics or summary), then a CSV table whose headers carry
-their units. ``units="imperial"`` writes ft, lbf, ft/s, slug, deg; ``"si"`` writes
-m, N, m/s, kg, deg.
+Every table starts with a ``# parashock <kind> v1`` line and ``# key: value`` header
+lines, then a CSV table.
+
+- **Function tables** (``# parashock functions v1``; CSV, or HDF5 for an ``.h5``
+  path), read and written here alone::
+
+      # parashock functions v1
+      # method: mean
+      # tests: USAF-44, ...
+      # parashock_version: ...
+      # bands: 90% bootstrap band over 30 condition groups (...)
+      # intervals: {"scheme":"cv+",...}
+      T,area_ratio,inflow_ratio,area_ratio_std,...,area_ratio_low,...,fold_00_area_ratio,...
+
+  The band's columns (``area_ratio_low`` ... ``inflow_ratio_high``) with the
+  ``bands`` line become :attr:`InputFunctions.band`, the ``intervals`` line with its
+  ``fold_<kk>_*`` columns :attr:`InputFunctions.calibration`; the other columns are
+  :attr:`InputFunctions.extra`.
+- **Extraction tables and force-time histories**, with the conditions, fit
+  diagnostics or summary in the header and units in brackets in the column headers.
+  ``units="imperial"`` writes ft, lbf, ft/s, slug, deg; ``"si"`` writes m, N, m/s,
+  kg, deg.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import io
+import json
 import math
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
-from parashock.forward.results import HISTORY_COLUMNS
+from parashock._version import __version__
+from parashock.exceptions import FileFormatError, FunctionTableError
+from parashock.functions import (
+    AREA_MONOTONE_TOLERANCE,
+    BAND_COLUMNS,
+    FOLD_PREFIX,
+    QUANTITIES,
+    FoldCalibration,
+    FunctionBand,
+    InputFunctions,
+)
+from parashock.io.atomic import atomic_write, atomic_write_text
+from parashock.io.csvtext import read_text
 from parashock.units import STANDARD_GRAVITY, from_si, unit_table
 
 __all__ = [
+    "FUNCTIONS_MAGIC",
+    "HISTORY_COLUMNS",
+    "read_functions",
+    "write_functions",
+    "format_functions",
+    "parse_functions",
     "format_extraction",
     "format_history",
     "format_table",
@@ -24,6 +64,22 @@ __all__ = [
     "quantity_text",
     "condition_lines",
 ]
+
+FUNCTIONS_MAGIC = "# parashock functions v1"
+_REQUIRED = ("T", "area_ratio", "inflow_ratio")
+
+#: Columns of a force-time history, with the kind of quantity of each.
+HISTORY_COLUMNS = {
+    "t": "time",
+    "T": "dimensionless",
+    "velocity": "velocity",
+    "trajectory_angle": "angle",
+    "projected_area": "area",
+    "area_ratio": "dimensionless",
+    "included_mass": "mass",
+    "apparent_mass": "mass",
+    "force": "force",
+}
 
 
 def quantity_text(value_si: float, kind: str, units: str, digits: int = 8) -> str:
@@ -150,14 +206,14 @@ def format_extraction(result, units: str = "imperial") -> str:
         "inflow_ratio": table["inflow_ratio"].to_numpy(),
         "blended": table["blended"].to_numpy(),
     }
-    for name in BAND_COLUMNS:
+    for name in EXTRACTION_BAND_COLUMNS:
         if name in table:
             columns[name] = table[name].to_numpy()
     return format_table("extraction", header, columns)
 
 
 #: Band columns an extraction table carries when its bands were computed.
-BAND_COLUMNS = (
+EXTRACTION_BAND_COLUMNS = (
     "area_ratio_low",
     "area_ratio_high",
     "velocity_ratio_low",
@@ -187,3 +243,229 @@ def format_history(result, units: str = "imperial", extra: dict | None = None) -
         label = f"{name} [{unit}]" if unit else name
         columns[label] = from_si(values, unit, kind) if unit else values
     return format_table("history", header, columns, digits=HISTORY_DIGITS)
+
+
+# ------------------------------------------------------------ function tables
+
+
+def _header_lines(functions: InputFunctions) -> dict:
+    """The table's header keys: its metadata, then the band's and the calibration's."""
+    meta = dict(functions.metadata)
+    if functions.band is not None and functions.band.description:
+        meta["bands"] = functions.band.description
+    if functions.calibration is not None:
+        meta["intervals"] = json.dumps(
+            functions.calibration.header(), separators=(",", ":")
+        )
+    return meta
+
+
+def format_functions(functions: InputFunctions) -> str:
+    """Write a function table as ``# parashock functions v1`` CSV text."""
+    meta = {
+        "parashock_version": __version__,
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+    meta.update(_header_lines(functions))
+    out = io.StringIO()
+    out.write(FUNCTIONS_MAGIC + "\n")
+    for key, value in meta.items():
+        text = value if isinstance(value, str) else json.dumps(value)
+        out.write(f"# {key}: {' '.join(str(text).split())}\n")
+    frame = functions.to_frame()
+    out.write(",".join(frame.columns) + "\n")
+    for row in frame.itertuples(index=False):
+        out.write(",".join(repr(float(v)) for v in row) + "\n")
+    return out.getvalue()
+
+
+def parse_functions(text: str, source: str | None = None) -> InputFunctions:
+    """Read a function table from CSV text (see :func:`read_functions`)."""
+    lines = text.splitlines()
+    if not lines or lines[0].strip() != FUNCTIONS_MAGIC:
+        found = lines[0].strip()[:60] if lines else "an empty file"
+        raise FunctionTableError(
+            f"expected the first line '{FUNCTIONS_MAGIC}', found '{found}'",
+            source=source,
+            line=1,
+        )
+    metadata: dict[str, str] = {}
+    i = 1
+    while i < len(lines) and lines[i].startswith("#"):
+        key, sep, value = lines[i][1:].partition(":")
+        if sep:
+            metadata[key.strip()] = value.strip()
+        i += 1
+    if i >= len(lines):
+        raise FunctionTableError(
+            "expected a table after the header, found none", source=source
+        )
+    columns = [c.strip() for c in lines[i].split(",")]
+    missing = [c for c in _REQUIRED if c not in columns]
+    if missing:
+        raise FunctionTableError(
+            f"expected the columns {', '.join(_REQUIRED)}, found {', '.join(columns)}",
+            source=source,
+            line=i + 1,
+            field=missing[0],
+        )
+    rows = []
+    for lineno, line in enumerate(lines[i + 1 :], start=i + 2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        if len(cells) != len(columns):
+            raise FunctionTableError(
+                f"expected {len(columns)} cells, found {len(cells)}",
+                source=source,
+                line=lineno,
+            )
+        try:
+            rows.append([float(c) for c in cells])
+        except ValueError:
+            raise FunctionTableError(
+                f"expected numbers, found '{line.strip()[:60]}'", source=source, line=lineno
+            ) from None
+    if not rows:
+        raise FunctionTableError("expected table rows, found none", source=source)
+    frame = pd.DataFrame(np.array(rows), columns=columns)
+    return _from_frame(frame, metadata, source)
+
+
+def _from_frame(frame: pd.DataFrame, metadata: dict, source) -> InputFunctions:
+    area = frame["area_ratio"].to_numpy()
+    falls = np.flatnonzero(np.diff(area) < -AREA_MONOTONE_TOLERANCE * np.abs(area[1:]))
+    if falls.size:
+        k = int(falls[0]) + 1
+        raise FunctionTableError(
+            f"expected an area ratio that never falls, found {area[k]:g} after "
+            f"{area[k - 1]:g} at T = {frame['T'].iloc[k]:g}",
+            source=source,
+            field="area_ratio",
+        )
+    metadata = dict(metadata)
+    taken = set(_REQUIRED)
+    band = None
+    if all(c in frame for c in BAND_COLUMNS):
+        band = FunctionBand.from_columns(frame, str(metadata.pop("bands", "")))
+        taken.update(BAND_COLUMNS)
+    calibration = None
+    if metadata.get("intervals"):
+        calibration, fold_columns = _calibration(frame, metadata.pop("intervals"), source)
+        taken.update(fold_columns)
+    extra = frame[[c for c in frame.columns if c not in taken]].reset_index(drop=True)
+    return InputFunctions(
+        frame["T"].to_numpy(),
+        frame["area_ratio"].to_numpy(),
+        frame["inflow_ratio"].to_numpy(),
+        extra=extra,
+        metadata=metadata,
+        source=source,
+        band=band,
+        calibration=calibration,
+    )
+
+
+def _calibration(frame: pd.DataFrame, text, source) -> tuple[FoldCalibration, list[str]]:
+    """The calibration of the ``intervals`` header line and its fold columns."""
+    try:
+        record = json.loads(text) if isinstance(text, str) else text
+        groups = int(record["groups"])
+        T = frame["T"].to_numpy()
+        folds, columns = [], []
+        for k in range(groups):
+            names = [
+                f"{FOLD_PREFIX}{k:02d}_area_ratio",
+                f"{FOLD_PREFIX}{k:02d}_inflow_ratio",
+            ]
+            area, inflow = (frame[n].to_numpy() for n in names)
+            folds.append(InputFunctions(T, area, inflow))
+            columns.extend(names)
+        residuals = {
+            q: np.array([np.nan if r is None else r for r in record["residuals"][q]])
+            for q in QUANTITIES
+        }
+        calibration = FoldCalibration(
+            record["mode"],
+            record["method"],
+            record["by"],
+            folds,
+            np.asarray(record["fold_of"], dtype=int),
+            residuals,
+            list(record["tests"]),
+            scheme=record.get("scheme", "cv+"),
+        )
+    except (KeyError, ValueError, TypeError, IndexError, AttributeError) as exc:
+        raise FunctionTableError(
+            f"expected the 'intervals' header line and its fold columns, found them "
+            f"incomplete ({exc})",
+            source=source,
+            field="intervals",
+        ) from None
+    return calibration, columns
+
+
+def read_functions(path) -> InputFunctions:
+    """Read a function table (``# parashock functions v1`` CSV, or ``.h5``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The table.
+
+    Returns
+    -------
+    InputFunctions
+
+    Raises
+    ------
+    FunctionTableError
+        Malformed table, or functions that are not physical (non-positive area,
+        grid not from 0 to 1).
+    """
+    path = Path(path)
+    if path.suffix.lower() in {".h5", ".hdf5"}:
+        return _read_functions_h5(path)
+    return parse_functions(read_text(path), source=str(path))
+
+
+def write_functions(functions: InputFunctions, path) -> Path:
+    """Write a function table to CSV (or HDF5 for ``.h5``), whole or not at all."""
+    path = Path(path)
+    if path.suffix.lower() in {".h5", ".hdf5"}:
+        return atomic_write(path, lambda tmp: _write_functions_h5(functions, tmp))
+    return atomic_write_text(path, format_functions(functions))
+
+
+def _write_functions_h5(functions: InputFunctions, path: Path) -> None:
+    import h5py
+
+    frame = functions.to_frame()
+    with h5py.File(path, "w") as h5:
+        h5.attrs["format"] = FUNCTIONS_MAGIC.lstrip("# ")
+        h5.attrs["parashock_version"] = __version__
+        h5.attrs["metadata"] = json.dumps(_header_lines(functions), default=str)
+        h5.attrs["columns"] = json.dumps(list(frame.columns))
+        for column in frame.columns:
+            h5.create_dataset(column, data=frame[column].to_numpy(dtype=float))
+
+
+def _read_functions_h5(path: Path) -> InputFunctions:
+    import h5py
+
+    try:
+        h5 = h5py.File(path, "r")
+    except (OSError, FileNotFoundError) as exc:
+        raise FileFormatError(
+            f"expected an HDF5 function table, found: {exc}", source=str(path)
+        ) from None
+    with h5:
+        if h5.attrs.get("format") != FUNCTIONS_MAGIC.lstrip("# "):
+            raise FunctionTableError(
+                "expected an HDF5 file written by parashock as a function table",
+                source=str(path),
+            )
+        columns = json.loads(h5.attrs["columns"])
+        frame = pd.DataFrame({c: np.asarray(h5[c][()], dtype=float) for c in columns})
+        metadata = json.loads(h5.attrs.get("metadata", "{}"))
+    return _from_frame(frame, metadata, str(path))

@@ -58,15 +58,17 @@ def plot_unique_functions(functions, extractions=None, path=None, title=None):
                 alpha=0.5,
                 label="+-1 std of the tests",
             )
-        if f"{name}_low" in extra:
+        band = functions.band
+        if band is not None:
+            short = "area" if name == "area_ratio" else "inflow"
             ax.fill_between(
                 T,
-                extra[f"{name}_low"],
-                extra[f"{name}_high"],
+                getattr(band, f"{short}_low"),
+                getattr(band, f"{short}_high"),
                 color="tab:blue",
                 alpha=0.6,
                 label="band of the derived pair ("
-                + functions.metadata.get("bands", "bootstrap").split(" over")[0]
+                + (band.description or "bootstrap").split(" over")[0]
                 + ")",
             )
         ax.plot(
@@ -165,9 +167,10 @@ def plot_opening_force_chart(tests, report, path=None, **settings):
     matplotlib.figure.Figure
     """
     from parashock.baselines import chart_curves, mass_ratio, opening_force_coefficient
+    from parashock.extraction.fullopen import with_full_open_areas
 
     cap = settings.get("cap", "ellipsoidal")
-    conditions = [r.conditions for r in tests]
+    conditions = [r.conditions for r in with_full_open_areas(tests)]
     r_m = mass_ratio(conditions, cap)
     t = report.table
     fig, ax = plt.subplots(figsize=(7.0, 4.8))

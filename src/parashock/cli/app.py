@@ -1,0 +1,108 @@
+"""The parser of the ``parashock`` command line and its entry point, :func:`main`.
+
+Exit status 0 on success, 2 for bad arguments or bad input with one line on stderr
+naming the file and field; a user's mistake never prints a traceback. A failure
+on valid input (a solver or a fit) is 1, an interruption (Ctrl-C) 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from parashock.cli._common import COMMANDS, PROG
+from parashock.exceptions import InputError, ParashockError
+
+__all__ = ["build_parser", "main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit status 2."""
+
+    def error(self, message):  # noqa: D102 - argparse's hook
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every registered command."""
+    from parashock._version import __version__
+
+    parser = _Parser(
+        prog=PROG,
+        description="Parachute opening-shock analysis: input functions from test "
+        "records, force histories of new designs.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser.commands = {}
+    for name, (help_text, configure, _) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        configure(p)
+        p.add_argument(
+            "--strict",
+            action="store_true",
+            help="treat implausible values (outside the documented ranges) as errors",
+        )
+        parser.commands[name] = p
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    # the commands only write figures to files: the headless backend, unless the
+    # user chose one
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    if unknown:  # named by the command they were given to
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
+    _, _, run = COMMANDS[args.command]
+    from parashock.exceptions import PlausibilityWarning
+
+    try:
+        return _run_with_warnings(run, args)
+    except PlausibilityWarning as exc:  # --strict (or a caller's filter)
+        message = " ".join(str(exc).split())
+        print(f"{PROG} {args.command}: error: {message}", file=sys.stderr)
+        return 2
+    except ParashockError as exc:
+        # bad input: 2; valid input on which a solver or a fit failed: 1
+        bad_input = isinstance(exc, InputError)
+        message = " ".join(str(exc).split())
+        word = "error" if bad_input else "failed"
+        print(f"{PROG} {args.command}: {word}: {message}", file=sys.stderr)
+        return 2 if bad_input else 1
+    except KeyboardInterrupt:  # pragma: no cover
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # the reader of the output went away (| head): no traceback
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+
+
+def _run_with_warnings(run, args) -> int:
+    """``run(args)`` with every warning shown as one line of the command's.
+
+    With ``--strict``, a plausibility warning is raised as an error instead.
+    """
+    import warnings
+
+    from parashock.exceptions import ParashockWarning, PlausibilityWarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if not issubclass(category, ParashockWarning):  # another library's, one line
+            text = f"{category.__name__} ({Path(filename).name}:{lineno}): {text}"
+        print(f"{PROG} {args.command}: warning: {text}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = one_line
+        if args.strict:
+            warnings.simplefilter("error", PlausibilityWarning)
+        return run(args)

@@ -1,0 +1,170 @@
+"""``parashock predict``: the force-time history of a design from unique functions."""
+
+from __future__ import annotations
+
+from parashock.cli._arguments import (
+    add_baseline_options,
+    add_level,
+    add_model_options,
+    add_units,
+)
+from parashock.cli._common import (
+    UsageError,
+    check_outputs,
+    checked_level,
+    functions_path,
+    model_options,
+    register,
+)
+from parashock.cli._predict_summary import add_interval, prediction_summary, print_summary
+
+__all__: list[str] = []
+
+_PREDICT_FIELDS = {
+    "nominal_diameter": "nominal diameter D0, e.g. '28 ft' (required)",
+    "suspended_weight": "suspended weight W, e.g. '439 lbf' (or --suspended-mass)",
+    "suspended_mass": "suspended mass, e.g. '199 kg'",
+    "snatch_velocity": "snatch velocity, e.g. '225 ft/s' (required)",
+    "altitude": "altitude, e.g. '6075 ft' (or --air-density)",
+    "air_density": "air density, e.g. '0.00198 slug/ft^3'",
+    "filling_time": "impose the filling time, e.g. '0.93 s' (prescribed_area mode)",
+    "suspension_line_length": "suspension line length (default D0)",
+    "parachute_weight": "parachute weight (default 0)",
+    "parachute_mass": "parachute mass (default 0)",
+    "trajectory_angle": "trajectory angle from the vertical (default 90 deg)",
+    "load_drag_area": "load drag area (default 0)",
+    "drag_coefficient": "C_Dp on the projected area (default 1.786)",
+    "full_open_area": "full-open projected area Sp_max: a ratio of S0 ('0.44') or an "
+    "area ('258 ft^2') (default 0.420 S0)",
+    "trajectory": "free (field drop, default) or fixed (guided, wind tunnel)",
+}
+
+
+def _configure(p):
+    group = p.add_argument_group("conditions (quantities with their units)")
+    for key, help_text in _PREDICT_FIELDS.items():
+        group.add_argument(
+            "--" + key.replace("_", "-"), dest=key, metavar="Q", help=help_text
+        )
+    p.add_argument(
+        "--functions", help="function table (default: the shipped unique functions)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="write the force-time history (CSV)")
+    p.add_argument("--plot", help="write a figure of force, velocity and area (PNG)")
+    p.add_argument(
+        "--lines",
+        action="store_true",
+        help="two-body model: load and canopy joined by typical nylon suspension "
+        "lines, which smooth the force steps at T_0 and t_f (needs "
+        "--parachute-weight; t_f from continuity)",
+    )
+    add_level(p)
+    add_baseline_options(p)
+    add_units(p)
+    add_model_options(p)
+
+
+def _conditions_from_args(args):
+    from parashock.exceptions import InputError
+    from parashock.io.fields import conditions_from_fields
+
+    fields = {k: getattr(args, k) for k in _PREDICT_FIELDS if getattr(args, k) is not None}
+    try:
+        return conditions_from_fields(fields, source="command line", require_test_id=False)
+    except InputError as exc:
+        option = "--" + (exc.field or "").replace("_", "-")
+        raise UsageError(f"option {option}: {exc.message}") from None
+
+
+def _run(args) -> int:
+    import json
+
+    from parashock.intervals import prediction_interval
+    from parashock.io.tables import read_functions
+
+    conditions = _conditions_from_args(args)
+    options = model_options(args)
+    table = functions_path(args)
+    check_outputs([args.out, args.plot], [table])
+    functions = read_functions(table)
+    level = checked_level(args)
+    calibration = _calibration_for(functions, table, options.mode)
+    imposed = "measured" if conditions.filling_time is not None else None
+    if imposed and options.mode == "continuity":
+        raise UsageError("option --filling-time: continuity mode computes t_f itself")
+    result = _solve(args, functions, conditions, options, imposed)
+    summary = prediction_summary(args, result, conditions, options, table, imposed)
+    interval, why_not = prediction_interval(
+        calibration, conditions, options, level, filling_time=imposed, lines=args.lines
+    )
+    add_interval(summary, interval, why_not, level, args.units)
+    _write(args, result, table, (functions, conditions, options, imposed))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print_summary(summary)
+    return 0
+
+
+def _solve(args, functions, conditions, options, imposed):
+    """The single-body solution, or with --lines the two-body one."""
+    from parashock.forward.rated import solve_with_lines
+    from parashock.forward.reference import solve
+
+    if not args.lines:
+        return solve(functions, conditions, options, filling_time=imposed)
+    if imposed:
+        raise UsageError("option --lines: the two-body model takes t_f from continuity")
+    if not conditions.parachute_mass > 0:
+        raise UsageError(
+            "option --lines: expected --parachute-weight (the canopy body of the "
+            "two-body model), found none"
+        )
+    return solve_with_lines(functions, conditions, options)
+
+
+def _write(args, result, table, case) -> None:
+    """The history and its figure together, or neither.
+
+    ``case`` is ``(functions, conditions, options, imposed)``, for the figure's band.
+    """
+    from parashock.io.atomic import commit_outputs
+    from parashock.io.tables import format_history
+
+    outputs = {}
+    if args.out:
+        history = format_history(result, args.units, {"functions": str(table)})
+        outputs[args.out] = lambda p: p.write_text(history, encoding="utf-8")
+    if args.plot:
+        from parashock.intervals import band_histories
+        from parashock.plots.forward_plots import plot_history
+
+        functions, conditions, options, imposed = case
+        band = None
+        if not args.lines:  # the band's histories are the single body's
+            band = band_histories(functions, conditions, options, imposed)
+        outputs[args.plot] = lambda p: plot_history(result, p, units=args.units, band=band)
+    commit_outputs(outputs)
+
+
+def _calibration_for(functions, table, mode):
+    """The table's CV+ calibration, checked to be of ``mode``; None without one."""
+    from parashock.intervals import Calibration
+
+    calibration = Calibration.from_table(functions, source=str(table))
+    if calibration is not None and calibration.mode != mode:
+        raise UsageError(
+            f"'{table}': its interval residuals are of the {calibration.mode} mode, "
+            f"not {mode} (give --mode {calibration.mode}, or a table derived with "
+            f"--intervals --mode {mode})"
+        )
+    return calibration
+
+
+register(
+    "predict",
+    "predict the force-time history of a parachute from unique functions",
+    _configure,
+    _run,
+)

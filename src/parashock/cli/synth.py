@@ -1,0 +1,57 @@
+"""``parashock synth``: the manufactured reference dataset (records of known truth)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from parashock.cli._common import UsageError, count, register
+
+
+def _configure(p):
+    p.add_argument("--out", required=True, help="folder to write the dataset into")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="the dataset's seed (default 2026, the shipped dataset)",
+    )
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="TEST_ID",
+        help="regenerate only these records (no matrix, no truth.json)",
+    )
+    p.add_argument(
+        "--realistic",
+        action="store_true",
+        help="the realistic records instead (own full-open area, 3 %% film noise, "
+        "white and low-frequency load-cell noise, 3 %% t_f error)",
+    )
+
+
+def _run(args) -> int:
+    from parashock.synth.generator import DEFAULT_SEED, generate_dataset
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"option --out: expected a folder, found a file '{out}'")
+    try:
+        written = generate_dataset(
+            out,
+            seed=DEFAULT_SEED if args.seed is None else args.seed,
+            only=args.only,
+            progress=True,
+            realistic=args.realistic,
+        )
+    except ValueError as exc:
+        raise UsageError(f"option --only: {exc}") from None
+    print(f"wrote {count(len(written), 'file')} to {out}")
+    return 0
+
+
+register(
+    "synth",
+    "write the manufactured USAF-style reference dataset (records whose truth is known)",
+    _configure,
+    _run,
+)

@@ -1,0 +1,92 @@
+"""A design's prediction interval and band histories, from the library (not the CLI)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from parashock.data import shipped_functions_path
+from parashock.forward.reference import solve
+from parashock.functions import FunctionBand
+from parashock.intervals import Calibration, band_histories, prediction_interval
+from parashock.io.tables import read_functions
+from parashock.options import ModelOptions
+
+pytestmark = pytest.mark.xdist_group("predictions")
+
+
+@pytest.fixture(scope="module")
+def shipped_pair():
+    return read_functions(shipped_functions_path("prescribed_area"))
+
+
+def test_the_interval_is_cv_plus_over_the_folds_solved_one_by_one(shipped_pair, usaf44):
+    design = usaf44.replace(filling_time=None)
+    calibration = Calibration.from_table(shipped_pair)
+    options = ModelOptions(mode="prescribed_area")
+    interval, why_not = prediction_interval(calibration, design, options, 0.8)
+    assert why_not is None
+    # by hand: each fold pair solved by the reference solver (the library uses the
+    # batch solver), then the CV+ ranks of ln F_fold(i) -+ R_i (Barber et al. 2021)
+    fold_force = np.array([solve(f, design, options).max_force for f in calibration.folds])
+    residuals = calibration.residuals["max_force"]
+    keep = np.isfinite(residuals)
+    centres = np.log(fold_force[calibration.fold_of])[keep]
+    r = residuals[keep]
+    n, alpha = r.size, 0.2
+    low = np.sort(centres - r)[math.floor(alpha * (n + 1)) - 1]
+    high = np.sort(centres + r)[math.ceil((1 - alpha) * (n + 1)) - 1]
+    # batch (RK4 on the table's steps) against Radau at 1e-10: within 1e-4 relative
+    assert interval["max_force"][0] == pytest.approx(math.exp(low), rel=1e-4)
+    assert interval["max_force"][1] == pytest.approx(math.exp(high), rel=1e-4)
+    central = solve(shipped_pair, design, options).max_force
+    assert interval["max_force"][0] < central < interval["max_force"][1]
+    assert set(interval) == {"max_force", "filling_time", "peak_time"}
+
+
+def test_no_interval_where_the_residuals_do_not_apply(shipped_pair, usaf44):
+    design = usaf44.replace(filling_time=None)
+    calibration = Calibration.from_table(shipped_pair)
+    none, why = prediction_interval(None, design)
+    assert none is None and "--intervals" in why
+    none, why = prediction_interval(calibration, design, filling_time="measured")
+    assert none is None and "t_f from continuity" in why
+    none, why = prediction_interval(calibration, design, lines=True)
+    assert none is None and "single-body" in why
+    # 30 groups cannot give a 99 % interval: ranks beyond the residuals
+    few = Calibration(
+        calibration.mode,
+        calibration.method,
+        calibration.by,
+        calibration.folds,
+        calibration.fold_of[:5],
+        {q: v[:5] for q, v in calibration.residuals.items()},
+        calibration.test_ids[:5],
+    )
+    none, why = prediction_interval(few, design, level=0.9)
+    assert none is None and "too few" in why
+
+
+def test_band_histories_solve_the_four_edge_pairs(shipped_pair, usaf44):
+    design = usaf44.replace(filling_time=None)
+    assert band_histories(shipped_pair, design) is None  # the fit table has no band
+    a, phi = shipped_pair.area_ratio, shipped_pair.inflow_ratio
+    low_a = np.minimum(a, np.clip(a * 0.97, None, 1.0))
+    low_a[-1] = 1.0
+    band = FunctionBand(low_a, a, 0.95 * phi, 1.05 * phi, "test band")
+    runs = band_histories(shipped_pair.replace(band=band), design)
+    assert len(runs) == 4
+    # in the documented order: (a_low, phi_low), (a_low, phi_high), (a_high, ...)
+    for run, (area, inflow) in zip(
+        runs,
+        [(low_a, 0.95 * phi), (low_a, 1.05 * phi), (a, 0.95 * phi), (a, 1.05 * phi)],
+        strict=True,
+    ):
+        own = solve(shipped_pair.replace(area_ratio=area, inflow_ratio=inflow), design)
+        np.testing.assert_array_equal(
+            run["force"].to_numpy(), own.history["force"].to_numpy()
+        )
+    # the central pair's with a(T) high is the band's (a_high, phi_high) edge at phi x 1
+    central = solve(shipped_pair, design).max_force
+    peaks = [run["force"].max() for run in runs]
+    assert min(peaks) < central < max(peaks)
