@@ -1,6 +1,11 @@
 """Sphinx configuration of the parashock documentation."""
 
+import sys
 from importlib.metadata import version as _version
+from pathlib import Path
+
+# the local extensions: cli_reference, the command-line reference from the parser
+sys.path.insert(0, str(Path(__file__).parent / "_ext"))
 
 project = "parashock"
 author = "parashock developers"
@@ -13,6 +18,7 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
     "numpydoc",
+    "cli_reference",
 ]
 autosummary_generate = True
 autodoc_default_options = {"members": True}

@@ -372,7 +372,8 @@ def test_output_speaks_one_language(table, records, tmp_path, capsys):
     # is written in the units of the rest
     out = tmp_path / "one"
     assert main(["convert", str(records / "0.csv"), "--out", str(out)]) == 0
-    assert "wrote 1 record and 0 test matrices" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "converted 1 record and 0 test matrices" in out and "wrote " in out
     report = tmp_path / "r.csv"
     assert main(["validate", str(records), "--functions", str(table), "--mode", "both",
                  "--out", str(report)]) == 0  # fmt: skip

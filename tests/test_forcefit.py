@@ -1,9 +1,11 @@
 """Least-squares polynomial force fit with the degree chosen from the data."""
 
+import warnings
+
 import numpy as np
 import pytest
 
-from parashock.exceptions import ExtractionError, FitWarning
+from parashock.exceptions import ExtractionError
 from parashock.extraction.forcefit import _BLOCK_ROWS, _NestedFits, fit_force
 
 TRUE = np.polynomial.Polynomial([200.0, 1500.0, -4000.0, 9000.0, -5000.0, -1500.0])
@@ -42,9 +44,15 @@ def test_a_criterion_at_the_cap_widens_the_search_and_then_says_so():
     T = np.linspace(0, 1, 3000)
     # noise-free, of finite smoothness: every degree fits better, BIC wants them all
     F = 1000 * np.abs(T - 0.4) ** 1.5
-    with pytest.warns(FitWarning, match="highest degree tried"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said in the extraction's report, not warned
         fit = fit_force(T, F, "bic")
     assert fit.at_cap and fit.cap == fit.degree == 60
+    assert fit.cap_note.startswith("force fit: BIC chose the highest degree tried (60")
+    assert (
+        fit_force(np.linspace(0, 1, 200), TRUE(np.linspace(0, 1, 200)), "bic").cap_note
+        is None
+    )
 
 
 def test_fixed_degree_reproduces_a_polynomial_exactly():

@@ -384,5 +384,5 @@ def test_skip_bad_goes_past_a_bad_test(tmp_path, capsys):
         main(["import", "--manifest", str(manifest), "--out", str(out), "--skip-bad"]) == 0
     )
     printed = capsys.readouterr().out
-    assert "skipped" in printed and "line 3" in printed and "wrote 1 record" in printed
+    assert "skipped" in printed and "line 3" in printed and "imported 1 record" in printed
     assert [p.name for p in out.iterdir()] == ["FIX-1.csv"]

@@ -403,6 +403,9 @@ def records(draw):
     force = draw(st.lists(st.floats(-1e5, 1e5, allow_nan=False), min_size=n, max_size=n))
     area = draw(st.lists(st.one_of(st.none(), st.floats(0, 1e4)), min_size=n, max_size=n))
     area = [math.nan if a is None else a for a in area]
+    # a zero area only before the first area > 0 (no canopy to see yet)
+    seen = next((k for k, a in enumerate(area) if a > 0), len(area))
+    area = [math.nan if a == 0 and k > seen else a for k, a in enumerate(area)]
     columns = {
         "time": (draw(st.sampled_from(["s", "ms"])), time),
         "force": (draw(st.sampled_from(["lbf", "N", "kN"])), np.array(force)),

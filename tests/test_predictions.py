@@ -8,7 +8,12 @@ import pytest
 from parashock.data import shipped_functions_path
 from parashock.forward.reference import solve
 from parashock.functions import FunctionBand
-from parashock.intervals import Calibration, band_histories, prediction_interval
+from parashock.intervals import (
+    Calibration,
+    band_histories,
+    history_interval,
+    prediction_interval,
+)
 from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
 
@@ -90,3 +95,36 @@ def test_band_histories_solve_the_four_edge_pairs(shipped_pair, usaf44):
     central = solve(shipped_pair, design).max_force
     peaks = [run["force"].max() for run in runs]
     assert min(peaks) < central < max(peaks)
+
+
+def test_the_history_interval_peaks_at_the_f_max_interval(shipped_pair, usaf44):
+    design = usaf44.replace(filling_time=None)
+    calibration = Calibration.from_table(shipped_pair)
+    interval, _ = prediction_interval(calibration, design, None, 0.9)
+    band = history_interval(calibration, design, None, 0.9)
+    low, high = interval["max_force"]
+    # pointwise CV+ over the fold histories: at the peak it is the F_max interval
+    # (CV+ of each fold's F_max); the 400 times of the band miss the exact peak by
+    # less than 0.1 %
+    assert np.nanmax(band["high"]) == pytest.approx(high, rel=2e-3)
+    assert np.nanmax(band["low"]) == pytest.approx(low, rel=2e-3)
+    assert np.all(band["low"][1:] <= band["high"][1:])
+    central = solve(shipped_pair, design)
+    inside = np.interp(band["t"], central.history["t"], central.history["force"])
+    between = (band["low"] <= inside * (1 + 1e-9)) & (inside <= band["high"] * (1 + 1e-9))
+    assert between[band["t"] < central.filling_time].mean() > 0.95
+
+
+def test_predict_plot_shades_the_interval_and_marks_the_classic_methods(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from parashock.cli import main
+
+    figure = tmp_path / "p.svg"
+    args = ["predict", "--nominal-diameter", "28 ft", "--suspended-weight", "439 lbf"]
+    args += ["--snatch-velocity", "225 ft/s", "--altitude", "6075 ft"]
+    assert main([*args, "--plot", str(figure)]) == 0
+    text = figure.read_text()
+    assert "90% prediction interval" in text
+    assert "Pflanz: F_max 3518 lbf" in text and "Knacke: F_max 5980 lbf" in text

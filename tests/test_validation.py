@@ -91,6 +91,7 @@ def test_table1_text(truth_pair, model_records):
     assert "RMS deviation" in text and "M-2" in text
 
 
+@pytest.mark.filterwarnings("ignore:derived from 2 tests:parashock.exceptions.DataWarning")
 def test_leave_one_out_predicts_each_test_without_it(truth_pair, model_records):
     from parashock.averaging import derive
     from parashock.extraction import extract

@@ -8,35 +8,74 @@ geometry (:mod:`~parashock.physics.geometry`, Eqs. 8-10, 20-21) -> inflow
 (:mod:`~parashock.extraction.inflow`, Eqs. 11-12) -> averaging
 (:mod:`~parashock.averaging`) -> forward solver (:mod:`parashock.forward`, Eqs. 2-5,
 13-14, 16-19) -> validation and prediction (:mod:`~parashock.validation`).
+
+The names below load their modules on first use (``ps.extract`` imports the
+extraction), so that ``import parashock`` and the command line start at once and
+an interrupt during the start is the command line's to take.
 """
 
+import importlib
+
 from parashock._version import __version__
-from parashock.averaging import DerivedFunctions, derive
-from parashock.baselines import knacke, pflanz
-from parashock.conditions import Conditions
-from parashock.extraction import ExtractionResult, extract, extract_many
-from parashock.forward.batch import solve_batch
-from parashock.forward.reference import solve
-from parashock.forward.twobody import ElasticLines, nylon_lines
-from parashock.functions import InputFunctions
-from parashock.ingest import import_campaign, import_test, read_film, read_log
-from parashock.io import (
-    Dataset,
-    TestMatrix,
-    TestRecord,
-    make_record,
-    read_dataset,
-    read_matrix,
-    read_record,
-    write_dataset,
-    write_matrix,
-    write_record,
-)
-from parashock.io.tables import read_functions, write_functions
-from parashock.options import BandOptions, ExtractionOptions, ModelOptions
-from parashock.physics.geometry import CanopyGeometry
-from parashock.sweeps import read_spec, sweep
-from parashock.validation import ValidationReport, leave_one_out, validate
+
+_NAMES = {
+    "DerivedFunctions": "parashock.averaging",
+    "derive": "parashock.averaging",
+    "knacke": "parashock.baselines",
+    "pflanz": "parashock.baselines",
+    "Conditions": "parashock.conditions",
+    "ExtractionResult": "parashock.extraction",
+    "extract": "parashock.extraction",
+    "extract_many": "parashock.extraction",
+    "solve_batch": "parashock.forward.batch",
+    "solve": "parashock.forward.reference",
+    "ElasticLines": "parashock.forward.twobody",
+    "nylon_lines": "parashock.forward.twobody",
+    "InputFunctions": "parashock.functions",
+    "import_campaign": "parashock.ingest",
+    "import_test": "parashock.ingest",
+    "read_film": "parashock.ingest",
+    "read_log": "parashock.ingest",
+    "Dataset": "parashock.io",
+    "TestMatrix": "parashock.io",
+    "TestRecord": "parashock.io",
+    "make_record": "parashock.io",
+    "read_dataset": "parashock.io",
+    "read_matrix": "parashock.io",
+    "read_record": "parashock.io",
+    "write_dataset": "parashock.io",
+    "write_matrix": "parashock.io",
+    "write_record": "parashock.io",
+    "read_functions": "parashock.io.tables",
+    "write_functions": "parashock.io.tables",
+    "BandOptions": "parashock.options",
+    "ExtractionOptions": "parashock.options",
+    "ModelOptions": "parashock.options",
+    "CanopyGeometry": "parashock.physics.geometry",
+    "read_spec": "parashock.sweeps",
+    "sweep": "parashock.sweeps",
+    "ValidationReport": "parashock.validation",
+    "leave_one_out": "parashock.validation",
+    "validate": "parashock.validation",
+}
+"""Each top-level name and the module it comes from."""
+
+
+def __getattr__(name: str):
+    module = _NAMES.get(name)
+    if module is None:
+        try:  # a subpackage or module: ``ps.io``, ``ps.extraction``...
+            return importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError:
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_NAMES})
+
 
 __all__ = [
     "__version__",

@@ -17,8 +17,9 @@ __all__ = ["LAYERS", "ENTRY_POINTS"]
 LAYERS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     (
         "ground",
-        ("_version", "_layers", "exceptions", "units", "atmosphere"),
-        "errors and warnings, units, the standard atmosphere, the version",
+        ("_version", "_layers", "exceptions", "units", "atmosphere", "progress"),
+        "errors and warnings, units, the standard atmosphere, the version, whether "
+        "to show progress bars",
     ),
     (
         "vocabulary",

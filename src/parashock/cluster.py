@@ -5,11 +5,24 @@ Sweeps, the folds of a leave-out validation and the folds of ``derive
 dask.distributed cluster of that many single-threaded processes, ``scheduler``
 submits to a running one by address. Dask is the optional extra
 ``parashock[distributed]``.
+
+Ctrl-C belongs to the main process: the cluster's processes start with SIGINT
+ignored, so an interrupt at the terminal reaches only the main process, which
+closes the client and the cluster quietly (no log, no traceback) and lets the
+interrupt go on.
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
+import os
+import shutil
+import signal
+import sys
+import tempfile
 from contextlib import contextmanager
+from pathlib import Path
 
 from parashock.exceptions import OptionsError
 
@@ -33,14 +46,85 @@ def local_cluster(workers: int):
 
     environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
     environ.pop("MALLOC_TRIM_THRESHOLD_", None)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
-        return LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # any free port: never a clash with a running one
-            silence_logs=50,
-        )
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+            with _workers_ignore_interrupts():
+                return LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",  # any free port: never a running one's
+                    silence_logs=50,
+                )
+    except BaseException:  # an interrupt during the start: close what started, raise
+        _close_stray_clusters()
+        raise
+
+
+_IGNORE_INTERRUPTS = """#!/bin/sh
+# a Dask worker of parashock: Ctrl-C is the main process's to take
+trap '' INT
+exec "$PARASHOCK_WORKER_PYTHON" "$@"
+"""
+
+
+@contextmanager
+def _workers_ignore_interrupts():
+    """The processes started meanwhile ignore SIGINT from their first instruction.
+
+    They are spawned through a two-line shell script that sets SIGINT to ignored and
+    ``exec``s this Python: an ignored signal stays ignored across ``exec``, and
+    Python then installs no handler of its own, so a Ctrl-C at the terminal (sent to
+    every process of the foreground group) reaches only the main process, which
+    shuts the cluster down. Off POSIX, nothing changes.
+    """
+    import multiprocessing.spawn as spawn
+
+    if os.name != "posix":
+        yield
+        return
+    folder = tempfile.mkdtemp(prefix="parashock-worker-")
+    script = Path(folder) / "python"
+    script.write_text(_IGNORE_INTERRUPTS)
+    script.chmod(0o700)
+    python = spawn.get_executable()
+    os.environ["PARASHOCK_WORKER_PYTHON"] = os.fsdecode(python)
+    # the semaphore tracker, started meanwhile with this process's -W options, counts
+    # the queues of workers stopped by an interrupt as leaked: nothing to tell
+    quiet = "ignore::UserWarning:multiprocessing.resource_tracker"
+    if quiet not in sys.warnoptions:
+        sys.warnoptions.append(quiet)
+    spawn.set_executable(str(script))
+    try:
+        yield
+    finally:
+        spawn.set_executable(python)
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _close_stray_clusters() -> None:
+    """Close, quietly, the clusters an interrupt left half started."""
+    with contextlib.suppress(Exception):
+        from distributed.deploy.spec import SpecCluster
+
+        _close_quietly(*list(SpecCluster._instances))
+
+
+def _close_quietly(*closables) -> None:
+    """Close a client and a cluster with no log, no traceback and no second Ctrl-C."""
+    handler = None
+    with contextlib.suppress(ValueError):  # off the main thread: keep the handler
+        handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logger = logging.getLogger("distributed")
+    level, logger.level = logger.level, logging.CRITICAL + 1
+    try:
+        for item in closables:
+            with contextlib.suppress(Exception):
+                item.close()
+    finally:
+        logger.setLevel(level)
+        if handler is not None:
+            signal.signal(signal.SIGINT, handler)
 
 
 @contextmanager
@@ -68,10 +152,14 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
             client.close()
         return
     cluster = local_cluster(int(workers))
-    client = Client(cluster)
+    client = None
     try:
+        client = Client(cluster)
         yield client
-    finally:
+    except BaseException:  # an interrupt or a failure: shut the cluster down quietly
+        _close_quietly(*(c for c in (client, cluster) if c is not None))
+        raise
+    else:
         client.close()
         cluster.close()
 

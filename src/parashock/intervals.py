@@ -34,18 +34,22 @@ import math
 
 import numpy as np
 
-from parashock.averaging import derive
+from parashock.averaging import LEAVE_OUT_GROUPS, derive
 from parashock.conditions import condition_groups
-from parashock.exceptions import InputError, OptionsError
+from parashock.exceptions import DataWarning, InputError, OptionsError
 from parashock.extraction.fullopen import with_full_open_areas
 from parashock.forward.batch import solve_pairs
 from parashock.forward.reference import solve
 from parashock.functions import QUANTITIES, FoldCalibration, InputFunctions
+from parashock.progress import progress_bar
 
 __all__ = [
     "MIN_GROUPS",
     "Calibration",
     "cv_plus_bounds",
+    "cv_plus_ranks",
+    "resolvable_levels",
+    "resolution_note",
     "check_level",
     "group_folds",
     "calibrate",
@@ -53,11 +57,13 @@ __all__ = [
     "left_out_bounds",
     "prediction_interval",
     "band_histories",
+    "history_interval",
 ]
 
-MIN_GROUPS = 5
+MIN_GROUPS = LEAVE_OUT_GROUPS
 """Fewest groups an interval is calibrated from: with fewer, the residuals say
-little about a new design."""
+little about a new design (:data:`parashock.averaging.LEAVE_OUT_GROUPS`, which
+:func:`~parashock.averaging.derive`'s warning on few tests names)."""
 
 
 def check_level(level: float) -> float:
@@ -86,15 +92,13 @@ def cv_plus_bounds(centres: np.ndarray, residuals: np.ndarray, level: float):
     tuple of numpy.ndarray
         ``(low, high)``, shape (m,); -inf/+inf where n is too small for the level.
     """
-    alpha = 1.0 - check_level(level)
+    check_level(level)
     centres = np.atleast_2d(np.asarray(centres, dtype=float))
     residuals = np.asarray(residuals, dtype=float)
     keep = np.isfinite(residuals)
     centres, residuals = centres[keep], residuals[keep]
     n = residuals.size
-    # the ranks of exact products (0.1 * 20 = 2) must not fall to round-off: 1e-9
-    lo_rank = math.floor(alpha * (n + 1) + 1e-9)
-    hi_rank = math.ceil((1 - alpha) * (n + 1) - 1e-9)
+    lo_rank, hi_rank = cv_plus_ranks(n, level)
     m = centres.shape[1]
     low = np.full(m, -np.inf)
     high = np.full(m, np.inf)
@@ -105,6 +109,105 @@ def cv_plus_bounds(centres: np.ndarray, residuals: np.ndarray, level: float):
     return low, high
 
 
+def cv_plus_ranks(n: int, level: float) -> tuple[int, int]:
+    """The order statistics :func:`cv_plus_bounds` takes from n residuals.
+
+    Parameters
+    ----------
+    n : int
+        Residuals (calibration tests with a measurement).
+    level : float
+        1 - alpha, in (0, 1). [-]
+
+    Returns
+    -------
+    tuple of int
+        ``(lo_rank, hi_rank)``, 1-based: the low bound is the
+        ``floor(alpha (n + 1))``-th smallest of ``c_i - R_i`` (none when below 1),
+        the high bound the ``ceil((1 - alpha)(n + 1))``-th smallest of ``c_i + R_i``
+        (none when above n). As ``n + 1 - hi_rank = lo_rank``, both bounds are the
+        ``lo_rank``-th most extreme of their n values.
+    """
+    alpha = 1.0 - check_level(level)
+    # the ranks of exact products (0.1 * 20 = 2) must not fall to round-off: 1e-9
+    lo_rank = math.floor(alpha * (n + 1) + 1e-9)
+    hi_rank = math.ceil((1 - alpha) * (n + 1) - 1e-9)
+    return lo_rank, hi_rank
+
+
+def resolvable_levels(n: int) -> tuple[float, float]:
+    """The highest levels whose CV+ interval n residuals resolve.
+
+    From :func:`cv_plus_ranks`: a finite two-sided interval needs ``lo_rank >= 1``,
+    that is level <= n/(n + 1) = 1 - 1/(n + 1); for 1 - 2/(n + 1) < level <=
+    1 - 1/(n + 1), ``lo_rank = 1``: each bound is the most extreme of its n values
+    (at equal fold predictions, the prediction -+ the largest residual), so one
+    large residual sets every interval. Only at level <= (n - 1)/(n + 1) =
+    1 - 2/(n + 1) is a bound set by a lesser one.
+
+    Parameters
+    ----------
+    n : int
+        Residuals.
+
+    Returns
+    -------
+    tuple of float
+        ``(below_the_extreme, finite)``: (n - 1)/(n + 1) and n/(n + 1) (0 for none). [-]
+    """
+    n = max(int(n), 0)
+    return max(n - 1, 0) / (n + 1), n / (n + 1)
+
+
+def _ordinal(k: int) -> str:
+    """``most extreme``, ``2nd most extreme``, ``3rd``..."""
+    if k == 1:
+        return "most extreme"
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix} most extreme"
+
+
+def resolution_note(counts, level: float) -> str:
+    """What a CV+ interval at ``level`` is set by with these residual counts.
+
+    Parameters
+    ----------
+    counts : int or sequence of int
+        Residuals an interval is made from; several (each test's of a leave-out):
+        described at the fewest.
+    level : float
+        The interval's level, in (0, 1). [-]
+
+    Returns
+    -------
+    str
+        One line: which order statistic sets each bound (the most extreme: one
+        large residual sets every interval), the highest level set below the most
+        extreme and the highest with a finite interval (:func:`resolvable_levels`).
+    """
+    check_level(level)
+    counts = np.atleast_1d(np.asarray(counts, dtype=int))
+    n, most = int(counts.min()), int(counts.max())
+    which = f"{n} residuals" if n == most else f"{n} to {most} residuals (at {n})"
+    below, finite = resolvable_levels(n)
+    lo_rank, hi_rank = cv_plus_ranks(n, level)
+    limits = (
+        f"levels up to {below * 100:.1f} % are set below the most extreme, up to "
+        f"{finite * 100:.1f} % finite"
+    )
+    if lo_rank < 1 or hi_rank > n:
+        return f"CV+ from {which}: no finite {level * 100:g} % interval; {limits}"
+    if lo_rank == 1:
+        return (
+            f"CV+ from {which}: at {level * 100:g} % each bound is the most extreme of "
+            f"the {n} (one large residual sets every interval); {limits}"
+        )
+    return (
+        f"CV+ from {which}: at {level * 100:g} % each bound is the {_ordinal(lo_rank)} "
+        f"of the {n}; {limits}"
+    )
+
+
 def group_folds(
     extractions,
     method: str,
@@ -112,7 +215,7 @@ def group_folds(
     *,
     mode: str,
     options=None,
-    progress: bool = False,
+    progress: bool | str = "auto",
     workers: int | None = None,
     scheduler: str | None = None,
     **derive_options,
@@ -121,6 +224,8 @@ def group_folds(
 
     The folds run in process, or on a Dask cluster (``workers`` local processes,
     or ``scheduler``; :mod:`parashock.cluster`); the pairs are the same either way.
+    ``progress``: a bar over the folds (:func:`~parashock.progress.show_progress`);
+    the folds' own derivations show none.
     """
     from functools import partial
 
@@ -128,23 +233,29 @@ def group_folds(
 
     count = int(groups.max()) + 1
     task = partial(_fold, extractions, method, groups, mode, options, derive_options)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=count, desc=f"folds ({method}, {mode})", unit="fold", leave=False)
+    bar = progress_bar(
+        progress, total=count, desc=f"folds ({method}, {mode})", unit="fold", leave=False
+    )
     try:
         with dask_client(workers, scheduler) as client:
             return run_all(task, range(count), client, bar)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
 
 
 def _fold(extractions, method, groups, mode, options, derive_options, k) -> InputFunctions:
-    """The pair derived without group ``k``."""
+    """The pair derived without group ``k`` (no bar, no warning on its few tests)."""
+    import warnings
+
     others = [e for e, g in zip(extractions, groups, strict=True) if g != k]
-    return derive(others, method, mode=mode, options=options, **derive_options).functions
+    with warnings.catch_warnings():
+        # a fold of a small leave-out derives from few tests: the leave-out's
+        # summary says what its residuals resolve
+        warnings.filterwarnings("ignore", "derived from ", DataWarning)
+        derived = derive(
+            others, method, mode=mode, options=options, progress=False, **derive_options
+        )
+    return derived.functions
 
 
 def _predict(pairs, conditions, mode, options) -> dict[str, np.ndarray]:
@@ -243,7 +354,7 @@ def calibrate(
     by: str = "condition",
     tests=None,
     options=None,
-    progress: bool = False,
+    progress: bool | str = "auto",
     workers: int | None = None,
     scheduler: str | None = None,
     **derive_options,
@@ -263,7 +374,8 @@ def calibrate(
     tests : sequence of TestRecord, optional
         The tests predicted (default: the extracted records).
     options : ModelOptions, optional
-    progress : bool, optional
+    progress : {"auto", True, False}, optional
+        A bar over the folds (:func:`~parashock.progress.show_progress`).
     workers, scheduler : optional
         Run the folds on Dask (see :func:`group_folds`).
     **derive_options
@@ -453,3 +565,61 @@ def band_histories(functions: InputFunctions, conditions, options=None, filling_
         solve(pair, conditions, options, filling_time=filling_time).history
         for pair in functions.band.edges(functions.T)
     ]
+
+
+def history_interval(
+    calibration: Calibration,
+    conditions,
+    options=None,
+    level: float = 0.9,
+    points: int = 400,
+) -> dict:
+    """The prediction interval of a design's force history, pointwise CV+.
+
+    Each fold pair is solved for the design (histories of the batch solver); at
+    every time t, the interval is the CV+ interval (:func:`cv_plus_bounds`) of the
+    calibration tests' fold predictions ``ln F_k(i)(t)`` widened by their F_max
+    residuals ``R_i``: at the peak it is the F_max interval of
+    :meth:`Calibration.intervals`, and it follows the folds' spread elsewhere.
+
+    Parameters
+    ----------
+    calibration : Calibration
+        The function table's calibration.
+    conditions : Conditions
+        The design (t_f from continuity, as the residuals').
+    options : ModelOptions, optional
+        Model options (the calibration's mode is used).
+    level : float, optional
+        Level of the interval, in (0, 1). [-]
+    points : int, optional
+        Times of the band, from 0 to the end of the shortest fold history.
+
+    Returns
+    -------
+    dict
+        ``{"t": [s], "low": [N], "high": [N], "level": level}``; NaN where the
+        calibration holds too few tests for the level.
+    """
+    from parashock.options import ModelOptions
+
+    check_level(level)
+    options = (options or ModelOptions()).replace(mode=calibration.mode)
+    batch = solve_pairs(calibration.folds, [conditions], options, histories=True)
+    runs = [batch.history_arrays(k) for k in range(len(calibration.folds))]
+    solved = [run for run in runs if run["t"].size]  # a fold that failed: NaN
+    end = min(float(run["t"][-1]) for run in solved)  # every fold's history holds it
+    times = np.linspace(0.0, end, points)
+    force = np.array(
+        [
+            np.interp(times, run["t"], run["force"]) if run["t"].size else times * np.nan
+            for run in runs
+        ]
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        centres = np.log(np.maximum(force, 0.0))[calibration.fold_of]
+    low, high = cv_plus_bounds(centres, calibration.residuals["max_force"], level)
+    with np.errstate(over="ignore", invalid="ignore"):
+        low = np.where(np.isfinite(low), np.exp(low), np.nan)
+        high = np.where(np.isfinite(high), np.exp(high), np.nan)
+    return {"t": times, "low": low, "high": high, "level": level}

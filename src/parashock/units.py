@@ -7,6 +7,7 @@ mass unit of pounds (``lb``) is read as pound-force, as test reports write it.
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 from functools import lru_cache
@@ -24,6 +25,9 @@ __all__ = [
     "parse_unit",
     "parse_units",
     "WANTED_UNITS",
+    "DIMENSION_WORDS",
+    "dimension_in_words",
+    "unit_in_words",
     "to_si",
     "from_si",
     "si_factor",
@@ -36,8 +40,28 @@ __all__ = [
 ]
 
 ureg = pint.UnitRegistry()
-ureg.define("fps = foot / second")
-ureg.define("fpm = foot / minute")
+
+
+def _define_units() -> None:
+    """The package's own spellings, defined on :data:`ureg`.
+
+    ``fps`` and ``fpm`` are feet per second and per minute (pint has ``fps`` as
+    ``foot_per_second`` already: redefined to the same); ``Nm`` (``kNm``) is the
+    newton-metre, as test logs write a torque or moment (pint's own ``Nm`` is the
+    textile "metric number", a yarn count in km/kg, which no log means). pint logs
+    each redefinition; kept quiet here.
+    """
+    log = logging.getLogger("pint.util")
+    disabled, log.disabled = log.disabled, True
+    try:
+        ureg.define("fps = foot / second")
+        ureg.define("fpm = foot / minute")
+        ureg.define("Nm = newton * meter")
+    finally:
+        log.disabled = disabled
+
+
+_define_units()
 
 STANDARD_GRAVITY = 9.80665
 """Standard acceleration of gravity. [m/s^2]"""
@@ -77,8 +101,108 @@ WANTED_UNITS = {
 """How a message names the unit each kind of quantity expects."""
 
 
-_KIND_OF = {dims: f"a {kind}" for kind, (dims, _) in DIMENSIONS.items() if kind != "angle"}
-_KIND_OF["dimensionless"] = "no dimension"
+DIMENSION_WORDS: dict[str, str] = {
+    "m": "a length",
+    "m**2": "an area",
+    "m**3": "a volume",
+    "kg": "a mass",
+    "s": "a time",
+    "N": "a force",
+    "m/s": "a velocity",
+    "kg/m**3": "a density",
+    "dimensionless": "no dimension",
+    "m/s**2": "an acceleration, length / time^2",
+    "Pa": "a pressure or stress, force / area",
+    "J": "an energy or torque, force x length",
+    "W": "a power, energy / time",
+    "N*s": "an impulse or momentum, force x time",
+    "Hz": "a frequency or rate, 1 / time",
+    "N/m": "a force per length or stiffness, force / length",
+    "kg/s": "a mass flow, mass / time",
+    "m**3/s": "a volume flow, volume / time",
+    "m**2/s": "a kinematic viscosity, area / time",
+    "Pa*s": "a dynamic viscosity, pressure x time",
+    "kg*m**2": "a moment of inertia, mass x length^2",
+    "K": "a temperature",
+    "A": "an electric current",
+    "V": "a voltage",
+    "ohm": "an electric resistance",
+    "mol": "an amount of substance",
+}
+"""How a message names the dimension of a unit, by an SI unit of that dimension: the
+kind of quantity, and for those parashock has no kind of, what they are made of
+(``kNm``: an energy or torque, force x length). Other dimensions are spelt out from
+the base dimensions (:func:`dimension_in_words`)."""
+
+_BASE_ORDER = (
+    "length",
+    "mass",
+    "time",
+    "temperature",
+    "current",
+    "substance",
+    "luminosity",
+)
+
+
+@lru_cache(maxsize=1)
+def _words_by_dimension() -> dict[frozenset, str]:
+    return {
+        frozenset(dict(ureg.parse_units(unit).dimensionality).items()): words
+        for unit, words in DIMENSION_WORDS.items()
+    }
+
+
+def dimension_in_words(dimensionality) -> str:
+    """A pint dimensionality in words, as a message names it.
+
+    Parameters
+    ----------
+    dimensionality : pint.util.UnitsContainer or dict
+        E.g. ``ureg.parse_units("kN*m").dimensionality``.
+
+    Returns
+    -------
+    str
+        ``"a time"``, ``"an energy or torque, force x length"``
+        (:data:`DIMENSION_WORDS`), or for another dimension its base dimensions:
+        ``"of dimension mass / time^3"``.
+    """
+    powers = {str(k): float(v) for k, v in dict(dimensionality).items() if v}
+    known = _words_by_dimension().get(frozenset(dict(dimensionality).items()))
+    if known is not None:
+        return known
+
+    def term(name: str, power: float) -> str:
+        power = abs(power)
+        text = str(int(power)) if power.is_integer() else f"{power:g}"
+        return name if power == 1 else f"{name}^{text}"
+
+    def order(key: str) -> tuple[int, str]:
+        bare = key.strip("[]")
+        return (_BASE_ORDER.index(bare) if bare in _BASE_ORDER else len(_BASE_ORDER), bare)
+
+    keys = sorted(powers, key=order)
+    top = [term(k.strip("[]"), powers[k]) for k in keys if powers[k] > 0]
+    bottom = [term(k.strip("[]"), powers[k]) for k in keys if powers[k] < 0]
+    text = " x ".join(top) or "1"
+    if bottom:
+        below = " x ".join(bottom)
+        text += f" / ({below})" if len(bottom) > 1 else f" / {below}"
+    return f"of dimension {text}"
+
+
+def unit_in_words(text: str) -> str:
+    """What a unit text measures, in words (``"kNm"``: an energy or torque...).
+
+    Returns ``"an unknown unit"`` for a text pint does not read as a unit.
+    """
+    try:
+        unit = parse_units(text.strip())
+    except Exception:  # pint raises assorted parser errors on garbage
+        return "an unknown unit"
+    return dimension_in_words(unit.dimensionality)
+
 
 #: Units written for each kind of quantity by ``--units imperial`` and ``--units si``.
 IMPERIAL = {
@@ -182,9 +306,7 @@ def parse_unit(
             f"unreadable unit '{unit_text}' ({type(exc).__name__})", **where
         ) from None
     if unit.dimensionality != _dimensionality(kind):
-        found = _KIND_OF.get(
-            str(unit.dimensionality), f"of dimension {unit.dimensionality}"
-        )
+        found = dimension_in_words(unit.dimensionality)
         raise UnitError(f"expected {wanted}, found '{unit_text}' ({found})", **where)
     if kind == "angle" and unit == ureg.dimensionless:
         raise UnitError("expected an angle unit (deg or rad), found no unit", **where)

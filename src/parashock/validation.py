@@ -21,6 +21,7 @@ from parashock.extraction.fullopen import with_full_open_areas
 from parashock.forward.batch import solve_batch
 from parashock.functions import InputFunctions
 from parashock.options import MODES, ModelOptions
+from parashock.progress import progress_bar
 from parashock.units import from_si
 
 __all__ = [
@@ -216,6 +217,11 @@ class ValidationReport:
                     f"{int(r['intervals'])} tests inside, median half-width "
                     f"{r['median_half_width']:.1f} %{where}"
                 )
+                counts = about.get("residuals", {}).get(mode)
+                if counts:  # what so few residuals resolve: the extreme one may rule
+                    from parashock.intervals import resolution_note
+
+                    lines.append(f"{'':>14s}{resolution_note(counts, level)}")
         return "\n".join(lines)
 
 
@@ -352,6 +358,7 @@ def validate(
     options: ModelOptions | None = None,
     label: str = "",
     baselines: bool | dict = False,
+    progress: bool | str = "auto",
 ) -> ValidationReport:
     """Predict every test with one pair of functions, in each forward mode.
 
@@ -371,6 +378,10 @@ def validate(
         Also estimate every test by the classic methods (Pflanz, Knacke's C_x),
         with each test's measured filling time; a dict gives their settings (the
         keyword arguments of :func:`parashock.baselines.classic_estimates`).
+    progress : {"auto", True, False}, optional
+        A bar over the modes, each one batch solve of every test (default
+        ``"auto"``: when stderr is a terminal or in Jupyter;
+        :func:`~parashock.progress.show_progress`). It changes no result.
 
     Returns
     -------
@@ -384,16 +395,25 @@ def validate(
     """
     options = options or ModelOptions()
     pairs = {m: functions[m] if isinstance(functions, dict) else functions for m in modes}
-    return _report(with_full_open_areas(tests), pairs, options, functions, label, baselines)
+    tests = with_full_open_areas(tests)
+    return _report(tests, pairs, options, functions, label, baselines, progress)
 
 
-def _report(tests, pairs, options, functions, label, baselines) -> ValidationReport:
+def _report(
+    tests, pairs, options, functions, label, baselines, progress=False
+) -> ValidationReport:
     """Predict ``tests`` with each mode's pair (one, or one per test) and report."""
     columns = _measured_columns(tests)
     batches = {}
-    for mode, pair in pairs.items():
-        batches[mode], predicted = _predict_columns(pair, tests, mode, options)
-        columns.update(predicted)
+    bar = progress_bar(progress, total=len(pairs), desc="validate", unit="mode")
+    try:
+        for mode, pair in pairs.items():
+            bar.set_postfix(mode=mode, refresh=False)
+            batches[mode], predicted = _predict_columns(pair, tests, mode, options)
+            columns.update(predicted)
+            bar.update(1)
+    finally:
+        bar.close()
     names = _add_baselines(columns, tests, baselines)
     return ValidationReport(
         pd.DataFrame(columns),
@@ -411,7 +431,7 @@ def leave_one_out(
     *,
     modes: Sequence[str] = MODES,
     options: ModelOptions | None = None,
-    progress: bool = False,
+    progress: bool | str = "auto",
     baselines: bool | dict = False,
     by: str = "condition",
     level: float = 0.9,
@@ -446,8 +466,9 @@ def leave_one_out(
         Forward modes of the predictions.
     options : ModelOptions, optional
         Model options.
-    progress : bool, optional
-        Show a progress bar over the folds.
+    progress : {"auto", True, False}, optional
+        A bar over the folds (default ``"auto"``: when stderr is a terminal or in
+        Jupyter; :func:`~parashock.progress.show_progress`).
     baselines : bool or dict, optional
         Also the classic methods' estimates (see :func:`validate`); they fit
         nothing, so they need no leaving out.
@@ -493,14 +514,25 @@ def leave_one_out(
     report = _report(tests, per_test, options, None, label, baselines)
     count = int(groups.max()) + 1
     if count >= MIN_GROUPS:  # fewer: too few residuals to calibrate from
+        counts = {}
         for mode in modes:
-            _add_loo_intervals(report, tests, by_mode[mode], groups, mode, options, level)
-        report.details["intervals"] = {"level": level, "by": by, "groups": count}
+            counts[mode] = _add_loo_intervals(
+                report, tests, by_mode[mode], groups, mode, options, level
+            )
+        report.details["intervals"] = {
+            "level": level,
+            "by": by,
+            "groups": count,
+            "residuals": counts,
+        }
     return report
 
 
-def _add_loo_intervals(report, tests, pairs, groups, mode, options, level) -> None:
-    """Each test's CV+ interval from the other groups' folds and residuals."""
+def _add_loo_intervals(report, tests, pairs, groups, mode, options, level) -> list[int]:
+    """Each test's CV+ interval from the other groups' folds and residuals.
+
+    Returns each test's count of those residuals (the other groups' measured tests).
+    """
     from parashock.intervals import fold_predictions, left_out_bounds
 
     predictions, residuals = fold_predictions(pairs, tests, groups, mode, options)
@@ -509,14 +541,18 @@ def _add_loo_intervals(report, tests, pairs, groups, mode, options, level) -> No
     )
     report.table[f"{mode}:max_force_low"] = low
     report.table[f"{mode}:max_force_high"] = high
+    measured = np.isfinite(residuals["max_force"])
+    return [int(np.sum(measured & (groups != g))) for g in groups]
 
 
 def add_intervals(report, calibrations: dict, tests, options, level: float) -> None:
     """Intervals of every test from the calibrations a table carries (per mode)."""
     tests = with_full_open_areas(tests)
     conditions = [t.conditions.replace(filling_time=None) for t in tests]
+    counts = {}
     for mode, calibration in calibrations.items():
         bounds = calibration.intervals(conditions, level, options)["max_force"]
         report.table[f"{mode}:max_force_low"] = bounds[0]
         report.table[f"{mode}:max_force_high"] = bounds[1]
-    report.details["intervals"] = {"level": level, "by": "table"}
+        counts[mode] = [int(np.isfinite(calibration.residuals["max_force"]).sum())]
+    report.details["intervals"] = {"level": level, "by": "table", "residuals": counts}

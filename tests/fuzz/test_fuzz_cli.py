@@ -435,7 +435,12 @@ def _stderr_problems(err: str, command: str, code: int) -> tuple[list[str], list
     word = command.split("-")[0]
     lines = [line for line in err.splitlines() if line.strip()]
     warning = f"parashock {word}: warning:"
-    others = [line for line in lines if not line.startswith(warning)]
+    # a file written is reported on stderr when stdout is JSON (predict --json)
+    others = [
+        line
+        for line in lines
+        if not line.startswith(warning) and not (code == 0 and line.startswith("wrote "))
+    ]
     found = []
     if "Traceback" in err:
         found.append("a traceback on stderr: " + err[err.index("Traceback") :][-600:])

@@ -22,6 +22,8 @@ method and the force targets it compares).
 """
 
 from parashock.averaging.combine import (
+    FEW_TESTS,
+    LEAVE_OUT_GROUPS,
     METHODS,
     DerivedFunctions,
     derive,
@@ -32,6 +34,8 @@ from parashock.averaging.fit import ForceTargets, force_misfit
 
 __all__ = [
     "METHODS",
+    "FEW_TESTS",
+    "LEAVE_OUT_GROUPS",
     "DerivedFunctions",
     "derive",
     "spread",

@@ -1,25 +1,14 @@
-"""Averaging many tests' functions into one pair: :func:`derive` (paper Section V).
+"""The mean, median and select methods, and :func:`derive` that runs every method.
 
-Every test's own pair a(T), phi(T) (from :func:`parashock.extraction.extract`) is put
-on one grid of T, and one pair is derived from them:
-
-- ``mean`` and ``median``: pointwise, with the spread of the tests (std, min, max);
-- ``select``: the paper's way: among the tests' own pairs and the mean pair, the one
-  whose forward predictions give the least RMS deviation of F_max over all tests;
-- ``fit``: beyond the paper: the functions the forward mode uses fitted to the force
-  histories (and peaks) of all tests with the batch forward solver, regularised
-  (smoothness, and closeness to the mean), starting from the mean. Continuity mode
-  uses phi(T) alone: it is fitted as a positive spline. Prescribed-area mode uses
-  a(T) in full, fitted as a smooth monotone spline, and phi(T) only through each
-  test's filling time: phi keeps the mean's shape with a fitted level.
-
-Each method returns a :class:`DerivedFunctions` with the pair, the spread of the
-tests and the provenance.
+The methods are described in :mod:`parashock.averaging`; the fit method is
+:mod:`parashock.averaging.fit`. Each returns a :class:`DerivedFunctions` with the
+pair, the spread of the tests and the provenance.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -33,7 +22,7 @@ from parashock.averaging.fit import (
     fit_pair,
 )
 from parashock.conditions import condition_groups
-from parashock.exceptions import OptionsError, ParashockError
+from parashock.exceptions import DataWarning, OptionsError, ParashockError
 from parashock.extraction import DEFAULT_GRID, ExtractionResult
 from parashock.forward.batch import solve_pairs
 from parashock.functions import FunctionBand, InputFunctions
@@ -43,9 +32,12 @@ from parashock.options import (
     GROUP_BOOTSTRAP_RESAMPLES,
     ModelOptions,
 )
+from parashock.progress import show_progress
 
 __all__ = [
     "METHODS",
+    "FEW_TESTS",
+    "LEAVE_OUT_GROUPS",
     "DerivedFunctions",
     "derive",
     "spread",
@@ -56,6 +48,15 @@ __all__ = [
 ]
 
 METHODS = ("mean", "median", "select", "fit")
+
+FEW_TESTS = 3
+""":func:`derive` warns (:class:`~parashock.exceptions.DataWarning`) when it derives
+from fewer tests: one or two tests' pair is theirs, not a unique pair. [-]"""
+
+LEAVE_OUT_GROUPS = 5
+"""Fewest groups of test conditions a grouped leave-out calibrates prediction
+intervals from (:data:`parashock.intervals.MIN_GROUPS`): with fewer, the residuals
+say little about a new design. [-]"""
 
 
 @dataclass
@@ -134,7 +135,7 @@ def derive(
     closeness: float = DEFAULT_CLOSENESS,
     max_iterations: int = 40,
     steps_per_interval: int = 2,
-    progress: bool = False,
+    progress: bool | str = "auto",
     bands: bool = True,
     weights: str = "equal",
 ) -> DerivedFunctions:
@@ -161,11 +162,14 @@ def derive(
     smoothness, closeness : float, optional
         ``fit``: weights of the roughness penalty and of the pull to the mean.
     max_iterations : int, optional
-        ``fit``: most Jacobian evaluations.
+        ``fit``: most evaluations of the residuals (the optimiser's ``max_nfev``; an
+        iteration takes one, and one Jacobian).
     steps_per_interval : int, optional
         ``fit``: batch-solver steps per table interval while fitting.
-    progress : bool, optional
-        Progress bars.
+    progress : {"auto", True, False}, optional
+        ``fit``: a bar over the optimiser's iterations with the cost (default
+        ``"auto"``: when stderr is a terminal or in Jupyter;
+        :func:`~parashock.progress.show_progress`). It changes no result.
     bands : bool, optional
         ``mean`` and ``median``: add the pair's 90 % band from a bootstrap over the
         groups of test conditions (:func:`_group_bootstrap`), as the columns
@@ -180,6 +184,14 @@ def derive(
     Returns
     -------
     DerivedFunctions
+
+    Warns
+    -----
+    DataWarning
+        Fewer than :data:`FEW_TESTS` tests: the pair is derived, but unique
+        functions need many tests, and a grouped leave-out (to check the pair and
+        calibrate its intervals) at least :data:`LEAVE_OUT_GROUPS` groups of test
+        conditions.
 
     References
     ----------
@@ -197,10 +209,21 @@ def derive(
         )
     if weights != "equal" and method != "mean":
         raise OptionsError(f"weights: '{weights}' is for the mean, found method {method!r}")
+    progress = show_progress(progress)
     extractions = list(extractions)
     if not extractions:
         raise ParashockError(
             "expected at least one extracted test to derive functions from"
+        )
+    if len(extractions) < FEW_TESTS:
+        count = len(extractions)
+        warnings.warn(
+            f"derived from {count} test{'s' if count > 1 else ''}: unique functions "
+            "need many tests over the conditions they are to predict; a grouped "
+            "leave-out, to check them and calibrate their prediction intervals, needs "
+            f"at least {LEAVE_OUT_GROUPS} groups of test conditions",
+            DataWarning,
+            stacklevel=2,
         )
     grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
     options = options or ModelOptions()

@@ -19,6 +19,7 @@ from scipy.optimize import least_squares, lsq_linear
 from parashock.exceptions import FitError
 from parashock.forward.batch import solve_pairs
 from parashock.functions import InputFunctions
+from parashock.progress import progress_bar
 
 __all__ = [
     "ForceTargets",
@@ -285,7 +286,8 @@ class _FitProblem:
             (np.concatenate([res[k], self.penalties(steps[k])]) - base) / h
             for k in range(p.size)
         ]
-        if self.bar is not None:
+        if self.bar is not None:  # an iteration of the optimiser: one Jacobian
+            self.bar.set_postfix(cost=f"{0.5 * float(base @ base):.4g}", refresh=False)
             self.bar.update(1)
         return np.array(columns).T
 
@@ -298,33 +300,35 @@ def fit_pair(mean_area, mean_inflow, records, grid, options, settings):
     problem = _FitProblem(param, targets, options, settings)
     p0 = param.initial()
     max_iterations = settings["max_iterations"]
-    if settings["progress"]:
-        from tqdm.auto import tqdm
-
-        problem.bar = tqdm(total=max_iterations, desc="fit", unit="it")
-    start = problem.fun(p0)
+    # least_squares takes the Jacobian once an iteration, at the accepted point:
+    # the bar moves there and shows that point's cost
+    bar = progress_bar(settings["progress"], total=max_iterations, desc="fit", unit="it")
+    problem.bar = bar
     try:
-        result = least_squares(
-            problem.fun,
-            p0,
-            jac=problem.jac,
-            method="trf",
-            max_nfev=max_iterations,
-            x_scale="jac",
-            xtol=1e-6,
-            ftol=1e-3,  # stop below 0.1 % of cost decrease per step
-        )
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        raise FitError(f"fit of the unique functions failed: {exc}") from None
-    finally:
-        if problem.bar is not None:
-            # the optimiser stops when it has converged, mostly before the cap: the
-            # bar ends at the iterations it took, not at "5/40"
-            problem.bar.total = problem.bar.n
-            problem.bar.set_postfix_str(
-                "converged" if problem.bar.n < max_iterations else ""
+        start = problem.fun(p0)
+        bar.set_postfix(cost=f"{0.5 * float(start @ start):.4g}")
+        try:
+            result = least_squares(
+                problem.fun,
+                p0,
+                jac=problem.jac,
+                method="trf",
+                max_nfev=max_iterations,
+                x_scale="jac",
+                xtol=1e-6,
+                ftol=1e-3,  # stop below 0.1 % of cost decrease per step
             )
-            problem.bar.close()
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise FitError(f"fit of the unique functions failed: {exc}") from None
+        # the optimiser stops when it has converged, mostly before the cap: the bar
+        # ends at the iterations it took, not at "5/40"
+        bar.total = bar.n
+        bar.set_postfix(
+            cost=f"{result.cost:.4g}",
+            stop="converged" if result.status > 0 else "at max_iterations",
+        )
+    finally:
+        bar.close()
     if not np.all(np.isfinite(result.x)):
         raise FitError(f"fit of the unique functions failed: {result.message}")
     area, inflow = param.functions(result.x)
@@ -335,6 +339,7 @@ def fit_pair(mean_area, mean_inflow, records, grid, options, settings):
         "cost_start": float(0.5 * np.sum(start**2)),
         "cost_end": float(result.cost),
         "evaluations": int(result.nfev),
+        "iterations": int(result.njev),
         "status": int(result.status),
         "message": str(result.message),
         "parameters": result.x.tolist(),

@@ -21,6 +21,8 @@ __all__ = [
     "checked_level",
     "functions_path",
     "check_outputs",
+    "check_kind",
+    "OUTPUT_KINDS",
     "count",
     "print_skipped",
 ]
@@ -111,6 +113,39 @@ def check_outputs(outputs, inputs, folders=(), names=()):
         _check_output_file(out)
     for folder in (Path(o) for o in folders if o):
         _check_output_folder(folder)
+
+
+OUTPUT_KINDS = {
+    "history": ("a force-time history", (".csv",)),
+    "figure": ("a figure", (".png", ".svg", ".pdf")),
+    "table": ("a table", (".csv",)),
+    "functions": ("a function table", (".csv", ".h5", ".hdf5")),
+    "record": ("a record", (".csv",)),
+}
+"""What each kind of output file is, and the extensions it is written with."""
+
+
+def check_kind(option: str, path, kind: str) -> None:
+    """Refuse an output whose extension is not its kind's (``predict --out x.toml``).
+
+    Parameters
+    ----------
+    option : str
+        The option that named it (``--out``), for the message.
+    path : str or pathlib.Path or None
+        The output (``None``: the option was not given).
+    kind : str
+        A key of :data:`OUTPUT_KINDS`.
+    """
+    if path is None:
+        return
+    what, suffixes = OUTPUT_KINDS[kind]
+    found = Path(path).suffix.lower()
+    if found not in suffixes:
+        raise UsageError(
+            f"option {option}: expected {what} ({', '.join(suffixes)}), found "
+            f"'{path}' ({'no extension' if not found else found})"
+        )
 
 
 def _check_output_file(out: Path) -> None:

@@ -152,22 +152,32 @@ def _extractable(records):
 
 
 def _extract_in_chunks(args, todo, settings):
-    """Each record's outcome (result or error), in order, from chunks on Dask."""
+    """Each record's outcome (result or error), in order, from chunks on Dask.
+
+    In process (one chunk), the extraction's own bar counts the records; on Dask,
+    a bar counts the chunks as they come back (the workers show none). Both on
+    stderr, when it is a terminal (:func:`~parashock.progress.show_progress`).
+    """
     import warnings
 
-    from tqdm.auto import tqdm
-
     from parashock.cluster import dask_client, run_all
+    from parashock.progress import progress_bar
 
     workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
     pieces = max(1, min(len(todo), workers if not scheduler else 2 * workers))
     chunks = [todo[k::pieces] for k in range(pieces)]
-    bar = tqdm(total=pieces, desc="extract", unit="chunk", disable=None, leave=False)
-    try:
-        with dask_client(workers, scheduler) as client:
-            done = run_all(extract_chunk, [(c, settings) for c in chunks], client, bar)
-    finally:
-        bar.close()
+    with dask_client(workers, scheduler) as client:
+        if client is None:
+            done = [extract_chunk((c, {**settings, "progress": "auto"})) for c in chunks]
+        else:
+            items = [(c, {**settings, "progress": False}) for c in chunks]
+            bar = progress_bar(
+                "auto", total=pieces, desc="extract", unit="chunk", leave=False
+            )
+            try:
+                done = run_all(extract_chunk, items, client, bar)
+            finally:
+                bar.close()
     by_record = {}
     for chunk, (outcome, caught) in zip(chunks, done, strict=True):
         by_record.update({id(r): o for r, o in zip(chunk, outcome, strict=True)})

@@ -9,7 +9,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from parashock.cli._common import UsageError, check_outputs, count, print_skipped
+from parashock.cli._common import (
+    OUTPUT_KINDS,
+    UsageError,
+    check_outputs,
+    count,
+    print_skipped,
+)
 
 __all__ = [
     "import_manifest",
@@ -49,7 +55,7 @@ def import_manifest(args, options, fields) -> int:
     inputs = [manifest, *_manifest_inputs(manifest)]
     _write_campaign(records, out, inputs)
     print_skipped([(f"{manifest} line {line}", why) for line, why in failures])
-    print(f"wrote {count(len(records), 'record')} to {out}")
+    print(f"imported {count(len(records), 'record')}")
     return 0
 
 
@@ -60,7 +66,7 @@ def required_out(args) -> Path:
     return Path(args.out)
 
 
-_FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+_FIGURE_SUFFIXES = OUTPUT_KINDS["figure"][1]
 
 
 def figure_path(text) -> Path:
@@ -91,7 +97,7 @@ def log_figure(log, events, path: Path):
 
 
 def _scan_options(options) -> dict:
-    drop = ("time_zero", "tare", "frame_rate", "frame_zero")
+    drop = ("time_zero", "tare", "frame_rate", "frame_zero", "skip_bad_frames")
     return {k: v for k, v in options.items() if k not in drop}
 
 
@@ -132,7 +138,8 @@ def import_all(args, options, fields, out: Path) -> int:
         out.exists() and not out.is_dir()
     ):
         raise UsageError(f"'{out}': expected an output folder with --event all")
-    settings = {k: v for k, v in options.items() if k not in ("frame_rate", "frame_zero")}
+    film_options = ("frame_rate", "frame_zero", "skip_bad_frames")
+    settings = {k: v for k, v in options.items() if k not in film_options}
     results = import_events(args.force, args.conditions, fields=fields, **settings)
     records = [r.record for r in results]
     _check_record_folder(records, out)
@@ -160,7 +167,7 @@ def import_all(args, options, fields, out: Path) -> int:
             f"{result.record.test_id}: t = 0 at {result.log.reading(result.time_zero)}, "
             f"{count(len(result.record.table), 'row')}"
         )
-    print(f"wrote {count(len(records), 'record')} to {out}")
+    print(f"imported {count(len(records), 'record')}")
     return 0
 
 

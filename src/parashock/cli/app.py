@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from parashock.cli._common import COMMANDS, PROG
+from parashock.cli._common import COMMANDS, PROG, count
 from parashock.exceptions import InputError, ParashockError
 
 __all__ = ["build_parser", "main"]
@@ -50,7 +50,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; return the exit status."""
+    """Run the command line; return the exit status.
+
+    0 on success, 2 on bad input (one line naming the file and field), 1 when a
+    solver or a fit fails on valid input, 130 on Ctrl-C (one line, at any moment:
+    while the parser is built, the modules load, a Dask cluster starts or works).
+    """
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     # the commands only write figures to files: the headless backend, unless the
     # user chose one
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -77,9 +90,6 @@ def main(argv: list[str] | None = None) -> int:
         word = "error" if bad_input else "failed"
         print(f"{PROG} {args.command}: {word}: {message}", file=sys.stderr)
         return 2 if bad_input else 1
-    except KeyboardInterrupt:  # pragma: no cover
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:  # the reader of the output went away (| head): no traceback
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -94,6 +104,7 @@ def _run_with_warnings(run, args) -> int:
     import warnings
 
     from parashock.exceptions import ParashockWarning, PlausibilityWarning
+    from parashock.io.atomic import watch_outputs
 
     def one_line(message, category, filename, lineno, file=None, line=None):
         text = " ".join(str(message).split())
@@ -101,8 +112,25 @@ def _run_with_warnings(run, args) -> int:
             text = f"{category.__name__} ({Path(filename).name}:{lineno}): {text}"
         print(f"{PROG} {args.command}: warning: {text}", file=sys.stderr)
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), watch_outputs(_reporter(args)):
         warnings.showwarning = one_line
         if args.strict:
             warnings.simplefilter("error", PlausibilityWarning)
         return run(args)
+
+
+def _reporter(args):
+    """Report every file a run writes, one line each.
+
+    ``wrote FILE``, or ``wrote N files to FOLDER`` for a folder's, on stdout; on
+    stderr when stdout is JSON.
+    """
+
+    def report(files, folders) -> None:
+        stream = sys.stderr if getattr(args, "json", False) else sys.stdout
+        for path in files:
+            print(f"wrote {path}", file=stream)
+        for folder, written in folders.items():
+            print(f"wrote {count(len(written), 'file')} to {folder}", file=stream)
+
+    return report

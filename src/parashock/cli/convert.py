@@ -26,7 +26,7 @@ def _run(args) -> int:
     records = count(len(dataset.records), "record")
     matrices = count(len(dataset.matrices), "test matrix", "test matrices")
     files = count(len(written), "file")
-    print(f"wrote {records} and {matrices} to {args.out} ({files})")
+    print(f"converted {records} and {matrices} ({files})")
     return 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from parashock.cli._arguments import add_engine, add_loo_by, add_model_options
 from parashock.cli._common import (
     UsageError,
+    check_kind,
     check_outputs,
     model_options,
     print_skipped,
@@ -32,7 +33,10 @@ def _configure(p):
         "variance at each T from its bootstrap band, with the between-test "
         "variance (DerSimonian-Laird)",
     )
-    p.add_argument("--figure", help="also draw the functions with the tests' spread (PNG)")
+    p.add_argument(
+        "--figure",
+        help="also draw the functions with the tests' spread (.png, .svg or .pdf)",
+    )
     p.add_argument(
         "--intervals",
         action="store_true",
@@ -51,6 +55,8 @@ def _run(args) -> int:
     from parashock.io import read_dataset
 
     check_outputs([args.out, args.figure], args.dataset)
+    check_kind("--out", args.out, "functions")
+    check_kind("--figure", args.figure, "figure")
     options = model_options(args)
     if args.weights != "equal" and args.method != "mean":
         raise UsageError(
@@ -66,7 +72,7 @@ def _run(args) -> int:
         args.method,
         mode=options.mode,
         options=options,
-        progress=True,
+        progress="auto",
         **weighting,
     )
     functions, calibration = derived.functions, None
@@ -89,7 +95,7 @@ def _calibration(args, extractions, options, weighting):
         mode=options.mode,
         by=args.loo_by,
         options=options,
-        progress=True,
+        progress="auto",
         workers=args.workers,
         scheduler=args.scheduler,
         **weighting,
@@ -118,10 +124,17 @@ def _print_summary(args, derived, tests, calibration, mode) -> None:
         line += f" (misfit {d['cost_start']:.4g} -> {d['cost_end']:.4g})"
     print(line)
     if calibration is not None:
+        import numpy as np
+
+        from parashock.intervals import resolution_note
+
         print(
             f"with CV+ interval data: {calibration.groups} folds by {args.loo_by}, "
             f"{mode} mode"
         )
+        # what predict's intervals (90 % by default) can resolve from these residuals
+        residuals = int(np.isfinite(calibration.residuals["max_force"]).sum())
+        print(f"  predict's F_max (--level 0.9): {resolution_note(residuals, 0.9)}")
 
 
 register(

@@ -50,14 +50,40 @@ def _run(args) -> int:
     files = _writers(results, args)
     # the tables' names, known now, must not be inputs either (out may not exist yet)
     check_outputs([], [*args.dataset], folders=[out], names=[out / n for n in files])
-    write_files(out, files)
+    _write_with_bar(out, files, write_files)
     print(f"extracted {count(len(results), 'record')} into {out}")
+    for result in results:  # said once, here, where the fits are reported
+        note = result.force_fit.cap_note
+        if note is not None:
+            print(f"{result.test_id}: {note}")
     if peak_only:
         print(
             f"left out {peak_only} test-matrix rows (peak values only, nothing to extract)"
         )
     print_skipped(skipped)
     return 0
+
+
+def _write_with_bar(out, files, write_files) -> None:
+    """``write_files(out, files)``, with a bar over the files on a terminal's stderr.
+
+    The figures take ~0.7 s each: half the command's time on the shipped dataset.
+    """
+    from parashock.progress import progress_bar
+
+    bar = progress_bar("auto", total=len(files), desc="write", unit="file")
+
+    def counted(writer):
+        def write(path):
+            writer(path)
+            bar.update(1)
+
+        return write
+
+    try:
+        write_files(out, {name: counted(writer) for name, writer in files.items()})
+    finally:
+        bar.close()
 
 
 def _writers(results, args) -> dict:

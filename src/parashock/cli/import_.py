@@ -183,6 +183,12 @@ def _add_film_and_keys(p):
         metavar="N",
         help="the frame at which the log's clock reads 0 (0)",
     )
+    film.add_argument(
+        "--skip-bad-frames",
+        action="store_true",
+        help="drop the film's bad frames (a reading not > 0, readings across axes "
+        "far apart) with one warning naming each, rather than refuse the film",
+    )
     keys = p.add_argument_group("header keys (override the test sheet; must agree with it)")
     for key in ("test_id", *QUANTITY_FIELDS, *[k for k in TEXT_FIELDS if k != "test_id"]):
         keys.add_argument(f"--{key.replace('_', '-')}", dest=f"key_{key}", metavar="VALUE")
@@ -207,6 +213,7 @@ _IMPORT_OPTIONS = (
     "tare",
     "frame_rate",
     "frame_zero",
+    "skip_bad_frames",
 )
 
 
@@ -257,16 +264,15 @@ def _import_one(args, options, fields, out: Path) -> int:
     for notice in result.notices:
         print(notice)
     print(_import_line(result, out))
-    if args.plot:
-        print(f"wrote {args.plot}")
+    print(_peaks_line(result))
     return 0
 
 
 def _import_line(result, out: Path) -> str:
-    """``wrote RECORD.csv: test_id, N rows, t = 0 at ...``: what was imported."""
+    """``imported test_id: N rows, t = 0 at ...``: what was imported."""
     r = result.record
     return (
-        f"wrote {out}: {r.test_id}, {count(len(r.table), 'row')}, t = 0 at "
+        f"imported {r.test_id}: {count(len(r.table), 'row')}, t = 0 at "
         f"{result.log.reading(result.time_zero)} on the log's clock, "
         f"{result.pre_trigger_rows} pre-trigger rows dropped"
         + (
@@ -276,6 +282,28 @@ def _import_line(result, out: Path) -> str:
         )
         + (f"; {r.header['tare']}" if "tare" in r.header else "")
     )
+
+
+def _peaks_line(result) -> str:
+    """``  snatch F lbf at t s; opening-force peak ...; filling time ... (source)``."""
+    from parashock.units import from_si
+
+    unit = result.record.units.get("force", "N")
+    parts = []
+    for what, force, time in (
+        ("snatch", result.snatch_force, result.snatch_time),
+        ("opening-force peak", result.peak_force, result.peak_time),
+    ):
+        if force is not None:
+            value = float(from_si(force, unit, "force"))
+            parts.append(f"{what} {value:.5g} {unit} at {time:.3f} s")
+    if result.filling_time is None:
+        parts.append("no filling time (no film, none on the sheet)")
+    else:
+        parts.append(
+            f"filling time {result.filling_time:.4g} s ({result.filling_time_source})"
+        )
+    return "  " + "; ".join(parts)
 
 
 register(

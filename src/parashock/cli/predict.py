@@ -10,6 +10,7 @@ from parashock.cli._arguments import (
 )
 from parashock.cli._common import (
     UsageError,
+    check_kind,
     check_outputs,
     checked_level,
     functions_path,
@@ -50,8 +51,11 @@ def _configure(p):
         "--functions", help="function table (default: the shipped unique functions)"
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", help="write the force-time history (CSV)")
-    p.add_argument("--plot", help="write a figure of force, velocity and area (PNG)")
+    p.add_argument("--out", help="write the force-time history (.csv)")
+    p.add_argument(
+        "--plot",
+        help="write a figure of force, velocity and area (.png, .svg or .pdf)",
+    )
     p.add_argument(
         "--lines",
         action="store_true",
@@ -70,11 +74,35 @@ def _conditions_from_args(args):
     from parashock.io.fields import conditions_from_fields
 
     fields = {k: getattr(args, k) for k in _PREDICT_FIELDS if getattr(args, k) is not None}
+    missing = _missing_conditions(fields)
+    if missing:
+        raise UsageError(
+            f"expected the conditions {missing} (each a quantity with its unit, e.g. "
+            f"--nominal-diameter '28 ft'), found {'them missing' if fields else 'none'}"
+        )
     try:
         return conditions_from_fields(fields, source="command line", require_test_id=False)
     except InputError as exc:
         option = "--" + (exc.field or "").replace("_", "-")
         raise UsageError(f"option {option}: {exc.message}") from None
+
+
+def _missing_conditions(fields) -> str:
+    """Every required condition not given, as options (``""`` when none is missing)."""
+    from parashock.io.fields import REQUIRED_FIELDS
+
+    def option(key):
+        return "--" + key.replace("_", "-")
+
+    missing = [
+        option(alternatives[0]) + "".join(f" (or {option(k)})" for k in alternatives[1:])
+        for alternatives in REQUIRED_FIELDS
+        if alternatives != ("test_id",)
+        and not any((fields.get(k) or "").strip() for k in alternatives)
+    ]
+    if len(missing) > 1:
+        return ", ".join(missing[:-1]) + " and " + missing[-1]
+    return "".join(missing)
 
 
 def _run(args) -> int:
@@ -87,6 +115,8 @@ def _run(args) -> int:
     options = model_options(args)
     table = functions_path(args)
     check_outputs([args.out, args.plot], [table])
+    check_kind("--out", args.out, "history")
+    check_kind("--plot", args.plot, "figure")
     functions = read_functions(table)
     level = checked_level(args)
     calibration = _calibration_for(functions, table, options.mode)
@@ -99,7 +129,8 @@ def _run(args) -> int:
         calibration, conditions, options, level, filling_time=imposed, lines=args.lines
     )
     add_interval(summary, interval, why_not, level, args.units)
-    _write(args, result, table, (functions, conditions, options, imposed))
+    case = (functions, conditions, options, imposed, calibration, interval, level)
+    _write(args, result, table, case)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -127,7 +158,9 @@ def _solve(args, functions, conditions, options, imposed):
 def _write(args, result, table, case) -> None:
     """The history and its figure together, or neither.
 
-    ``case`` is ``(functions, conditions, options, imposed)``, for the figure's band.
+    ``case`` is ``(functions, conditions, options, imposed, calibration, interval,
+    level)``: the figure shades the functions' band and the prediction interval,
+    and marks the classic methods' F_max.
     """
     from parashock.io.atomic import commit_outputs
     from parashock.io.tables import format_history
@@ -137,15 +170,32 @@ def _write(args, result, table, case) -> None:
         history = format_history(result, args.units, {"functions": str(table)})
         outputs[args.out] = lambda p: p.write_text(history, encoding="utf-8")
     if args.plot:
-        from parashock.intervals import band_histories
-        from parashock.plots.forward_plots import plot_history
-
-        functions, conditions, options, imposed = case
-        band = None
-        if not args.lines:  # the band's histories are the single body's
-            band = band_histories(functions, conditions, options, imposed)
-        outputs[args.plot] = lambda p: plot_history(result, p, units=args.units, band=band)
+        outputs[args.plot] = _figure(args, result, case)
     commit_outputs(outputs)
+
+
+def _figure(args, result, case):
+    """The writer of ``--plot``: the history, its band, its interval, the classics."""
+    from parashock.baselines import classic_estimates
+    from parashock.cli._arguments import baseline_settings
+    from parashock.intervals import band_histories, history_interval
+    from parashock.plots.forward_plots import plot_history
+
+    functions, conditions, options, imposed, calibration, interval, level = case
+    band = shaded = None
+    if not args.lines:  # the band's histories are the single body's
+        band = band_histories(functions, conditions, options, imposed)
+    if interval is not None:  # the residuals are of this prediction
+        shaded = history_interval(calibration, conditions, options, level)
+    estimates = classic_estimates([conditions], **baseline_settings(args))
+    classic = {n.capitalize(): float(e.max_force[0]) for n, e in estimates.items()}
+
+    def write(path):
+        plot_history(
+            result, path, units=args.units, band=band, interval=shaded, classic=classic
+        )
+
+    return write
 
 
 def _calibration_for(functions, table, mode):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from parashock.cli._arguments import add_engine, add_level, add_model_options, add_units
 from parashock.cli._common import (
     UsageError,
+    check_kind,
     check_outputs,
     checked_level,
     count,
@@ -64,6 +65,7 @@ def _run(args) -> int:
     table = functions_path(args)
     source = args.design or args.monte_carlo
     check_outputs([args.out, args.plot], [source, table])
+    check_kind("--plot", args.plot, "figure")
     options = model_options(args)
     functions = read_functions(table)
     level = checked_level(args) if args.intervals else None
@@ -83,7 +85,7 @@ def _run(args) -> int:
         scheduler=args.scheduler,
         chunk=args.chunk,
         level=level,
-        progress=True,
+        progress="auto",
     )
     if args.plot:
         from parashock.io.atomic import commit_outputs

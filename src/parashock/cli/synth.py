@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from parashock.cli._common import UsageError, count, register
+from parashock.cli._common import UsageError, register
 
 
 def _configure(p):
@@ -36,7 +36,7 @@ def _run(args) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"option --out: expected a folder, found a file '{out}'")
     try:
-        written = generate_dataset(
+        generate_dataset(  # each file written is reported ("wrote ...")
             out,
             seed=DEFAULT_SEED if args.seed is None else args.seed,
             only=args.only,
@@ -45,7 +45,6 @@ def _run(args) -> int:
         )
     except ValueError as exc:
         raise UsageError(f"option --only: {exc}") from None
-    print(f"wrote {count(len(written), 'file')} to {out}")
     return 0
 
 

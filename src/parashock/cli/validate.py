@@ -15,6 +15,7 @@ from parashock.cli._arguments import (
 )
 from parashock.cli._common import (
     UsageError,
+    check_kind,
     check_outputs,
     checked_level,
     functions_path,
@@ -80,6 +81,7 @@ def _run(args) -> int:
     # one table for every mode, or each mode's own shipped table
     tables = {} if args.loo else {mode: functions_path(args, mode) for mode in modes}
     check_outputs([args.out], [*args.dataset, *tables.values()], folders=[args.figures])
+    check_kind("--out", args.out, "table")
     options = model_options(args)
     baselines = baseline_settings(args) if args.baselines else False
     dataset = read_dataset(args.dataset, skip_bad=args.skip_bad)
@@ -114,7 +116,7 @@ def _leave_out_report(args, extractions, modes, options, baselines):
         args.loo,
         modes=modes,
         options=options,
-        progress=True,
+        progress="auto",
         baselines=baselines,
         by=args.loo_by,
         level=checked_level(args),

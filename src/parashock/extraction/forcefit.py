@@ -9,14 +9,13 @@ option. The fit has an exact antiderivative, used by the impulse equation (Eq. 7
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import Chebyshev
 from numpy.polynomial.chebyshev import chebvander
 
-from parashock.exceptions import ExtractionError, FitError, FitWarning, OptionsError
+from parashock.exceptions import ExtractionError, FitError, OptionsError
 from parashock.options import DEGREE_CRITERIA
 
 __all__ = ["ForceFit", "fit_force", "degree_cap", "DEGREE_LIMIT"]
@@ -67,7 +66,7 @@ class ForceFit:
         Highest degree tried (the fixed degree for ``"fixed"``).
     at_cap : bool
         Whether the criterion chose the cap: the history may hold more detail than
-        the degrees tried resolve.
+        the degrees tried resolve (:attr:`cap_note` says so in words).
     """
 
     polynomial: Chebyshev
@@ -79,6 +78,17 @@ class ForceFit:
     scores: dict[int, float] = field(default_factory=dict)
     cap: int = 0
     at_cap: bool = False
+
+    @property
+    def cap_note(self) -> str | None:
+        """What a fit at the degree cap means, in one line; ``None`` below the cap."""
+        if not self.at_cap:
+            return None
+        return (
+            f"force fit: {self.criterion.upper()} chose the highest degree tried "
+            f"({self.cap}, {self.n_samples} samples); the history holds detail a "
+            "polynomial of that degree does not resolve"
+        )
 
     def __call__(self, T):
         """F(T). [N]"""
@@ -177,8 +187,10 @@ def fit_force(
         Highest degree tried; ``"auto"`` (default): :func:`degree_cap` of the
         sample count, widened while the criterion's best degree is the cap. Either
         way at most three samples per coefficient. A best degree at the final cap
-        is reported (``at_cap``) and warned of
-        (:class:`~parashock.exceptions.FitWarning`).
+        is reported (``at_cap``, and :attr:`ForceFit.cap_note`, which
+        ``parashock extract`` prints), not warned of: a long, detailed record
+        meets it on every command that extracts it, and says it once, where the
+        fits are reported.
     folds : int, optional
         Folds of the cross-validation.
     domain : tuple of float, optional
@@ -236,14 +248,6 @@ def fit_force(
             break
         top = min(limit, top + max(top // 2, 1))
     poly = fits[best][0]
-    if at_cap:
-        warnings.warn(
-            f"force fit: {degree.upper()} chose the highest degree tried ({top}, "
-            f"{n} samples); the history holds detail a polynomial of that degree "
-            "does not resolve",
-            FitWarning,
-            stacklevel=3,
-        )
     return ForceFit(
         poly, best, _rms(poly, t, f), degree, n, domain, scores, cap=top, at_cap=at_cap
     )

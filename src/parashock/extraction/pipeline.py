@@ -25,6 +25,7 @@ from parashock.extraction.joint import joint_extract_many
 from parashock.extraction.result import ExtractionResult
 from parashock.extraction.steps import paper_extract
 from parashock.options import ExtractionOptions, ModelOptions, extraction_options
+from parashock.progress import progress_bar
 from parashock.records import TestRecord
 
 __all__ = ["extract", "extract_many"]
@@ -92,6 +93,7 @@ def extract_many(
     *,
     options: ModelOptions | None = None,
     errors: str = "raise",
+    progress: bool | str = "auto",
     **keywords,
 ):
     """:func:`extract` of many records; the joint fits solved together.
@@ -99,7 +101,8 @@ def extract_many(
     The paper's steps run record by record; the joint fits of all the records run in
     lockstep (:func:`~parashock.extraction.joint.joint_extract_many`): 0.5 s a
     record against 3.4 s one by one. Each record's result is the one
-    :func:`extract` gives it alone.
+    :func:`extract` gives it alone: use this, not a loop of :func:`extract`, for
+    a dataset.
 
     Parameters
     ----------
@@ -111,6 +114,10 @@ def extract_many(
     errors : {"raise", "report"}, optional
         A record that cannot be extracted: raise its error, or put the
         :class:`~parashock.exceptions.ExtractionError` (or input error) in its place.
+    progress : {"auto", True, False}, optional
+        A bar over the records' paper steps, then one over the joint fits, which
+        all end together (default ``"auto"``: when stderr is a terminal or in Jupyter;
+        :func:`~parashock.progress.show_progress`). It changes no result.
     **keywords
         As for :func:`extract`.
 
@@ -122,15 +129,31 @@ def extract_many(
     """
     settings = extraction_options(extraction, **keywords)
     options = options or ModelOptions()
-    results = []
-    for record in records:
-        try:
-            results.append(paper_extract(record, settings, options))
-        except (ExtractionError, InputError) as exc:
-            if errors == "raise":
-                raise
-            results.append(exc)
-    return _finish(results, settings, errors)
+    records = list(records)
+    bar = progress_bar(progress, total=len(records), desc="extract", unit="record")
+    try:
+        results = []
+        for record in records:
+            try:
+                results.append(paper_extract(record, settings, options))
+            except (ExtractionError, InputError) as exc:
+                if errors == "raise":
+                    raise
+                results.append(exc)
+            bar.update(1)
+    finally:
+        bar.close()
+    if settings.method != "joint":
+        return _finish(results, settings, errors)
+    # the joint fits run in lockstep: every record's ends with the last
+    good = sum(not isinstance(r, Exception) for r in results)
+    bar = progress_bar(progress, total=good, desc="joint fits (lockstep)", unit="record")
+    try:
+        results = _finish(results, settings, errors)
+        bar.update(good)
+        return results
+    finally:
+        bar.close()
 
 
 def _finish(results, settings: ExtractionOptions, errors):

@@ -3,14 +3,14 @@
 :func:`solve_with_lines` takes the steps a designer takes: the single-body opening
 force first (:func:`~parashock.forward.reference.solve`), typical nylon lines rated
 for it (:func:`~parashock.forward.twobody.nylon_lines`), then the two-body solve
-with those lines (:func:`~parashock.forward.twobody.solve_two_body`).
+with those lines (:func:`~parashock.forward.reference.solve` with ``lines``).
 """
 
 from __future__ import annotations
 
 from parashock.exceptions import ConditionsError
 from parashock.forward.reference import solve
-from parashock.forward.twobody import nylon_lines, solve_two_body
+from parashock.forward.twobody import nylon_lines
 from parashock.options import ModelOptions
 
 __all__ = ["solve_with_lines"]
@@ -81,11 +81,11 @@ def solve_with_lines(
         design_force=design_force,
         safety_factor=safety_factor,
     )
-    result = solve_two_body(
+    result = solve(
         functions,
         conditions,
-        lines,
         options,
+        lines=lines,
         method=method,
         rtol=rtol,
         atol=atol,

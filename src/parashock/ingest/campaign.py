@@ -33,6 +33,7 @@ MANIFEST_OPTIONS = (
     "sheet",
     "frame_rate",
     "frame_zero",
+    "skip_bad_frames",
     "time_zero",
     "tare",
 )
@@ -94,6 +95,10 @@ def read_manifest(path) -> list[dict]:
             )
         if "tare" in cells:
             cells["tare"] = cells["tare"].lower() in ("1", "true", "yes")
+        if "skip_bad_frames" in cells:
+            cells["skip_bad_frames"] = _flag(
+                cells["skip_bad_frames"], path, number, "skip_bad_frames"
+            )
         if "frame_zero" in cells:
             try:
                 cells["frame_zero"] = float(cells["frame_zero"])
@@ -116,6 +121,23 @@ def read_manifest(path) -> list[dict]:
         entry.update(cells)
         out.append(entry)
     return out
+
+
+_TRUE = ("1", "true", "yes")
+_FALSE = ("0", "false", "no")
+
+
+def _flag(text: str, path: Path, line: int, column: str) -> bool:
+    """A manifest cell that is true or false (``true``/``false``, ``yes``/``no``, 1/0)."""
+    word = text.strip().lower()
+    if word not in _TRUE + _FALSE:
+        raise FileFormatError(
+            f"expected true or false, found '{text}'",
+            source=str(path),
+            line=line,
+            field=column,
+        )
+    return word in _TRUE
 
 
 def import_campaign(manifest, *, skip_bad: bool = False, progress: bool = False, **options):

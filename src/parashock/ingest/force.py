@@ -14,7 +14,12 @@ import numpy as np
 
 from parashock.exceptions import InputError, OptionsError, UnitError, ValueRangeError
 from parashock.ingest.logs import RawTable
-from parashock.units import STANDARD_GRAVITY, parse_number_and_unit, parse_unit
+from parashock.units import (
+    STANDARD_GRAVITY,
+    parse_number_and_unit,
+    parse_unit,
+    unit_in_words,
+)
 
 __all__ = [
     "ACCELERATION_KINDS",
@@ -129,7 +134,8 @@ def measured_force(table, column, force_unit, force_scale) -> tuple[np.ndarray, 
     except InputError:
         where = column.unit_source if column.unit == unit else "--force-unit"
         raise UnitError(
-            f"expected a force unit (lbf, N, kN...), found '{unit}' (from the {where})",
+            f"expected a force unit (lbf, N, kN...), found '{unit}' "
+            f"({unit_in_words(unit)}; from the {where})",
             source=table.source,
             field=column.name,
         ) from None

@@ -27,7 +27,7 @@ from parashock.ingest.sheet import header_and_conditions
 from parashock.ingest.timebase import LINE_STRETCH_LEVEL
 from parashock.io.record_write import make_record
 from parashock.records import TestRecord
-from parashock.units import STANDARD_GRAVITY, from_si
+from parashock.units import STANDARD_GRAVITY, from_si, to_si
 
 __all__ = ["TIME_ZEROS", "ImportResult", "import_test", "import_events"]
 
@@ -50,13 +50,29 @@ class ImportResult:
         log: None; the zero-g offset of each axis is in the record's ``tare`` header
         key).
     filling_time_source : str
-        ``"sheet"``, ``"option"``, ``"film"`` or ``"none"``.
+        ``"sheet"``, ``"option"`` (given as a header key option, not on the sheet),
+        ``"film"`` or ``"none"``.
     notices : list of str
         What the user should know (a force-only record, the clock taken, say).
     event : Event or None
         The opening the record holds.
     log : FlightLog or None
         The whole log as scanned (for :func:`~parashock.plots.log_plots.plot_log`).
+    snatch_force : float or None
+        The snatch-force peak, as the record holds it (tared when asked). [N]
+    snatch_time : float or None
+        Its time on the record's clock (0 when t = 0 is the snatch). [s]
+    peak_force : float or None
+        The opening-force peak: the record's largest force
+        (:attr:`~parashock.records.TestRecord.max_force`, what ``validate``
+        compares). [N]
+    peak_time : float or None
+        Its time on the record's clock. [s]
+    filling_time : float or None
+        The record's filling time (``None`` for a force-only record). [s]
+    dropped_frames : list of str
+        The film's bad frames dropped by ``skip_bad_frames``
+        (:attr:`~parashock.ingest.film.Film.dropped`).
     """
 
     record: TestRecord
@@ -67,6 +83,12 @@ class ImportResult:
     notices: list[str] = field(default_factory=list)
     event: Event | None = None
     log: FlightLog | None = None
+    snatch_force: float | None = None
+    snatch_time: float | None = None
+    peak_force: float | None = None
+    peak_time: float | None = None
+    filling_time: float | None = None
+    dropped_frames: list[str] = field(default_factory=list)
 
 
 def _resolution(t: np.ndarray) -> int:
@@ -93,6 +115,7 @@ def import_test(
     sheet: str | None = None,
     frame_rate=None,
     frame_zero: float = 0.0,
+    skip_bad_frames: bool = False,
     time_zero: str = "snatch",
     line_stretch_level: float = LINE_STRETCH_LEVEL,
     tare: bool = False,
@@ -136,6 +159,10 @@ def import_test(
         Worksheet of an ``.xlsx`` log.
     frame_rate, frame_zero :
         The film's frame rate and the frame at the log's clock zero.
+    skip_bad_frames : bool, optional
+        Drop the film's bad frames (:func:`~parashock.ingest.film.bad_frames`) with
+        one warning that names each, rather than refuse the film; the record's
+        header key ``dropped_frames`` lists them.
     time_zero : {"snatch", "line-stretch", "keep"}, optional
         What becomes t = 0: the event's snatch-force peak (default, the format's
         T = 0), its line stretch (the first sample of the rise at
@@ -172,8 +199,10 @@ def import_test(
     chosen = _choose(log, event)
     result = _event_record(
         log, chosen, header, conditions_obj, film, frame_rate, frame_zero, time_zero,
-        tare, str(force), suffix=None,
+        tare, str(force), suffix=None, skip_bad_frames=skip_bad_frames,
     )  # fmt: skip
+    if result.filling_time_source == "sheet" and _from_option(conditions, fields):
+        result.filling_time_source = "option"
     if not details:
         for notice in result.notices:
             warnings.warn(notice, DataWarning, stacklevel=2)
@@ -222,6 +251,19 @@ def import_events(force, conditions=None, *, fields=None, **options) -> list[Imp
     ]
 
 
+def _from_option(conditions, fields) -> bool:
+    """Whether the filling time came from an option, the sheet having none."""
+    if not (fields or {}).get("filling_time"):
+        return False
+    if conditions is None:
+        return True
+    if isinstance(conditions, dict):
+        return not str(conditions.get("filling_time", "")).strip()
+    from parashock.ingest.sheet import read_test_sheet
+
+    return not read_test_sheet(conditions)[0].get("filling_time", "").strip()
+
+
 def _choose(log: FlightLog, event) -> Event:
     if not log.events:
         raise no_opening_error(log)
@@ -255,7 +297,7 @@ def _choose(log: FlightLog, event) -> Event:
 
 def _event_record(
     log: FlightLog, e: Event, header, conditions, film, frame_rate, frame_zero,
-    time_zero, tare, source, suffix,
+    time_zero, tare, source, suffix, skip_bad_frames=False,
 ) -> ImportResult:  # fmt: skip
     if time_zero not in TIME_ZEROS:
         raise OptionsError(
@@ -290,9 +332,10 @@ def _event_record(
     header = dict(header)
     if suffix:
         header["test_id"] = f"{header['test_id']}{suffix}"
-    columns, header, tf_source = _with_film(
-        header, film, frame_rate, frame_zero, t0, time, t_record, f_record, unit
-    )
+    columns, header, tf_source, dropped = _with_film(
+        header, film, frame_rate, frame_zero, t0, time, t_record, f_record, unit,
+        skip_bad_frames,
+    )  # fmt: skip
     header = _import_keys(header, log, e, film, time_zero, t0, zero, offset, unit)
     if tare_note:
         header["tare"] = tare_note
@@ -309,7 +352,27 @@ def _event_record(
             f"{e.duration:.3f} s after the snatch (at the next long low stretch, or "
             f"{MAX_FILLING_TIMES:g} filling times); --duration sets the length"
         )
-    return ImportResult(record, t0, zero - e.start, offset, tf_source, notices, e, log)
+    result = ImportResult(record, t0, zero - e.start, offset, tf_source, notices, e, log)
+    result.dropped_frames = dropped
+    return _with_peaks(result, t_record, f_record, e.snatch - zero, unit)
+
+
+def _with_peaks(result: ImportResult, t, values, snatch: int, unit: str) -> ImportResult:
+    """The result with the snatch and opening-force peaks and the filling time.
+
+    ``t``, ``values``: the record's times [s] and forces (in ``unit``); ``snatch``:
+    the row of the snatch-force peak among them.
+    """
+    force = to_si(np.asarray(values, dtype=float), unit, "force")
+    if 0 <= snatch < force.size:
+        result.snatch_force = float(force[snatch])
+        result.snatch_time = float(t[snatch])
+    record = result.record
+    if record.has_force:
+        result.peak_force = record.max_force
+        result.peak_time = record.peak_time
+    result.filling_time = record.conditions.filling_time
+    return result
 
 
 def _record_force_unit(header) -> str:
@@ -318,9 +381,10 @@ def _record_force_unit(header) -> str:
 
 
 def _with_film(
-    header, film_path, frame_rate, frame_zero, t0, time, t_record, f_record, unit
-):
-    """The record's columns, its header, and where its filling time came from.
+    header, film_path, frame_rate, frame_zero, t0, time, t_record, f_record, unit,
+    skip_bad_frames=False,
+):  # fmt: skip
+    """The record's columns, header, filling time's source and dropped film frames.
 
     The film's frames go on the log's rows or on rows of their own; the filling
     time comes from the film when the sheet has none.
@@ -330,8 +394,16 @@ def _with_film(
     columns = {"time": ("s", np.round(t_record, digits)), "force": (unit, f_record)}
     tf_source = "sheet" if header.get("filling_time", "").strip() else "none"
     if film_path is None:
-        return columns, header, tf_source
-    film = read_film(film_path, frame_rate=frame_rate, frame_zero=frame_zero)
+        return columns, header, tf_source, []
+    film = read_film(
+        film_path,
+        frame_rate=frame_rate,
+        frame_zero=frame_zero,
+        skip_bad_frames=skip_bad_frames,
+    )
+    if film.dropped:
+        listed = "; ".join(film.dropped)
+        header["dropped_frames"] = f"{len(film.dropped)} (--skip-bad-frames): {listed}"
     _check_film_span(film, time)
     if tf_source == "none":
         t_fill, plateau, frames = film_filling_time(film.time, film.area_si())
@@ -367,7 +439,7 @@ def _with_film(
             film.unit,
             placed(frame_t, film.spread[keep]),
         )
-    return columns, header, tf_source
+    return columns, header, tf_source, list(film.dropped)
 
 
 def _check_film_span(film: Film, time: np.ndarray) -> None:

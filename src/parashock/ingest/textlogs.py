@@ -29,6 +29,7 @@ __all__ = [
     "columns_from_frame",
     "numeric_or_text",
     "is_missing",
+    "no_data_rows",
 ]
 
 SNIFF_LINES = 400
@@ -115,6 +116,8 @@ def table_layout(lines: list[str], delimiter: str, decimal: str, source: str):
         if data[k] and all(data[i] for i in ahead):
             break
     else:
+        if not any(data):
+            raise no_data_rows(lines, source)
         raise TableError(
             "expected rows of numbers under a column header, found none",
             source=source,
@@ -125,6 +128,42 @@ def table_layout(lines: list[str], delimiter: str, decimal: str, source: str):
     if header is not None and _is_units_row(rows[header]) and len(above) >= 2:
         units, header = header, above[-2]
     return header, units, k
+
+
+def no_data_rows(lines: list[str], source: str) -> TableError:
+    """The error for a table that has no data row: an empty file, or a header alone.
+
+    ``lines`` are the file's lines (a workbook's rows joined by commas); the header
+    named is the last filled line, or the line above it when that is a units row.
+    """
+    filled = [k for k, text in enumerate(lines) if text.strip()]
+    if not filled:
+        return TableError(
+            "expected a column header and rows of numbers, found an empty file",
+            source=source,
+        )
+    header = filled[-1]
+    cells = max((_split(lines[header], d) for d in _DELIMITERS), key=len)
+    if len(filled) > 1 and _is_units_row(cells):
+        header = filled[-2]
+    return TableError(
+        f"the file has a header and no data rows: expected rows of numbers under the "
+        f"column header '{lines[header].strip()[:80]}', found none",
+        source=source,
+        line=header + 1,
+    )
+
+
+def _has_data_row(lines: list[str]) -> bool:
+    """Whether any line is a row of numbers, whatever the delimiter."""
+    return any(
+        _is_data_row(_split(text, delimiter), decimal)
+        for text in lines
+        if text.strip()
+        for delimiter in _DELIMITERS
+        for decimal in (".", ",")
+        if decimal != delimiter
+    )
 
 
 def _is_units_row(cells: list[str]) -> bool:
@@ -238,6 +277,8 @@ def read_text_log(path: Path) -> RawTable:
             line=long + 1,
         )
     head = lines[:SNIFF_LINES]
+    if not _has_data_row(head) and not _has_data_row(lines[SNIFF_LINES:]):
+        raise no_data_rows(lines, source)
     delimiter, decimal = _sniff(head, source)
     header, units, first = table_layout(head, delimiter, decimal, source)
     labels = _split(lines[header], delimiter) if header is not None else []

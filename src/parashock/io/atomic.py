@@ -4,11 +4,17 @@ Every file parashock writes goes to a temporary file in the destination's folder
 first and is renamed into place only when complete (``os.replace`` is atomic on one
 file system). A set of files for one folder is staged completely before the first
 one is moved in.
+
+:func:`watch_outputs` lets a caller (the command line) hear of every run's outputs
+once they are in place: the files given one by one, and each folder with the files
+moved into it; writes nested inside a writer (a writer that itself writes whole or
+not at all, to its temporary path) are not reported.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import shutil
 import tempfile
@@ -19,11 +25,33 @@ from parashock.exceptions import OutputError
 
 __all__ = [
     "commit_outputs",
+    "watch_outputs",
     "atomic_write_text",
     "atomic_write",
     "write_files",
     "check_not_input",
 ]
+
+
+_WATCHERS: contextvars.ContextVar[tuple] = contextvars.ContextVar("watchers", default=())
+_DEPTH: contextvars.ContextVar[int] = contextvars.ContextVar("depth", default=0)
+
+
+@contextlib.contextmanager
+def watch_outputs(report: Callable[[list[Path], dict[Path, list[Path]]], None]):
+    """Call ``report(files, folders)`` after every run of outputs written here.
+
+    Parameters
+    ----------
+    report : callable
+        Called once a run's outputs are all in place, with the files written one by
+        one and ``{folder: files moved into it}``.
+    """
+    token = _WATCHERS.set((*_WATCHERS.get(), report))
+    try:
+        yield
+    finally:
+        _WATCHERS.reset(token)
 
 
 def _umask() -> int:
@@ -71,6 +99,7 @@ def commit_outputs(
     folders = {Path(k): v for k, v in (folders or {}).items()}
     staged: list[tuple[Path, Path]] = []
     stages: list[Path] = []
+    depth = _DEPTH.set(_DEPTH.get() + 1)
     try:
         for path, write in files.items():
             if path.is_dir():
@@ -99,8 +128,14 @@ def commit_outputs(
         for tmp, path in staged:
             os.chmod(tmp, mode)
             os.replace(tmp, path)
-        return [path for _, path in staged]
+        written = [path for _, path in staged]
+        if depth.old_value in (0, contextvars.Token.MISSING):  # not inside a writer
+            into = {f: [p for p in written if p.parent == f] for f in folders}
+            for report in _WATCHERS.get():
+                report([p for p in written if p in files], into)
+        return written
     finally:
+        _DEPTH.reset(depth)
         for tmp, _ in staged:
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()

@@ -22,6 +22,8 @@ __all__ = [
     "COLUMN_ALIASES",
     "KEY_PATTERN",
     "LABEL_PATTERN",
+    "PAREN_LABEL_PATTERN",
+    "EXAMPLE_UNITS",
     "format_number",
     "safe_name",
     "check_text",
@@ -54,6 +56,19 @@ COLUMN_ALIASES: dict[str, str] = {
 
 
 LABEL_PATTERN = re.compile(r"^\s*([^\[\]]*?)\s*\[([^\[\]]*)\]\s*$")
+"""A column header with its unit in brackets: ``force [lbf]`` (the form written)."""
+
+PAREN_LABEL_PATTERN = re.compile(r"^\s*([^\[\]()]*?)\s*\(([^\[\]()]*)\)\s*$")
+"""A column header with its unit in parentheses: ``Force (lbf)``, ``t(s)`` (read, as
+``parashock import`` reads a log's headers; never written)."""
+
+#: The unit a message suggests for a record column written without one.
+EXAMPLE_UNITS = {
+    "time": "s",
+    "force": "lbf",
+    "projected_area": "ft^2",
+    "projected_diameter": "ft",
+}
 
 
 KEY_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -130,22 +145,60 @@ def split_row(line: str) -> list[str]:
 def parse_label(
     label: str, source: str | None, line: int, *, allow_text: bool = False
 ) -> tuple[str, str, str | None]:
-    """Split ``"force [lbf]"`` into ``(source_name, canonical_name, unit)``."""
-    match = LABEL_PATTERN.match(label)
+    """Split a column header into ``(source_name, source_name, unit)``.
+
+    The unit is in brackets (``force [lbf]``, the form parashock writes) or in
+    parentheses (``Force (lbf)``, ``t(s)``, as loggers write it); brackets win when a
+    header has both (``force (filtered) [lbf]`` is the column ``force (filtered)``).
+
+    Parameters
+    ----------
+    label : str
+        The header cell as written.
+    source : str or None
+        The file, for messages.
+    line : int
+        The header's line in ``source``.
+    allow_text : bool, optional
+        Return ``(name, name, None)`` for a header without a unit (a text column)
+        rather than refuse it.
+
+    Returns
+    -------
+    tuple
+        The name as written (stripped), twice, and the unit text as written.
+
+    Raises
+    ------
+    UnitError
+        A header without a unit (unless ``allow_text``): the message says how to
+        write it (``write it as 'force [lbf]'``).
+    TableError
+        A unit with no name before it.
+    """
+    match = LABEL_PATTERN.match(label) or PAREN_LABEL_PATTERN.match(label)
     if match is None:
         name = label.strip()
         if allow_text:
             return name, name, None
+        unit = EXAMPLE_UNITS.get(canonical_column(name)) if name else None
+        advice = (
+            f"write it as '{name} [{unit}]' (or '{name} ({unit})')"
+            if unit
+            else f"write it as '{name or 'name'} [unit]', its unit in brackets"
+        )
         raise UnitError(
-            f"expected a column header 'name [unit]', found '{label.strip()}' with no unit",
+            f"expected a column header 'name [unit]', found '{label.strip()}' with no "
+            f"unit: {advice}",
             source=source,
             line=line,
             field=name or "(empty)",
         )
     name = match.group(1)
     if not name:
+        written = label.strip()
         raise TableError(
-            f"expected a column name before '[{match.group(2)}]', found none",
+            f"expected a column name before '{written}', found none",
             source=source,
             line=line,
         )

@@ -14,7 +14,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-__all__ = ["numeric_body", "samples_valid"]
+__all__ = ["numeric_body", "samples_valid", "bad_area"]
 
 _NUMERIC_BYTES = np.zeros(256, dtype=bool)
 _NUMERIC_BYTES[np.frombuffer(b"0123456789.,eE+- \t\r\n", dtype=np.uint8)] = True
@@ -74,11 +74,36 @@ def _read_chunks(buffer, width: int, array: np.ndarray, raw: bytes, offset: int)
 
 
 def samples_valid(array: np.ndarray, canon: list[str]) -> bool:
-    """Time present and strictly increasing; areas and diameters not negative."""
+    """Time present and strictly increasing; areas and diameters valid (see bad_area)."""
     time = array[:, canon.index("time")]
     if np.isnan(time).any() or np.any(np.diff(time) <= 0):
         return False
     for key in ("projected_area", "projected_diameter"):
-        if key in canon and np.any(array[:, canon.index(key)] < 0):
+        if key in canon and bad_area(array[:, canon.index(key)]) is not None:
             return False
     return True
+
+
+def bad_area(column: np.ndarray) -> int | None:
+    """The first bad cell of a ``projected_area``/``projected_diameter`` column, or None.
+
+    A cell is bad when it is negative, or zero after the column's first value > 0:
+    a zero reads "no canopy to see yet" (line stretch, the frames before the canopy
+    shows), never a canopy that vanished in the fill. Empty cells (NaN) are missing
+    values; a non-finite number never reaches here (the readers refuse it).
+
+    Parameters
+    ----------
+    column : numpy.ndarray
+        The column's values in its unit (NaN for an empty cell).
+
+    Returns
+    -------
+    int or None
+        The row of the first bad cell.
+    """
+    negative = column < 0
+    positive = column > 0
+    zero_after = (column == 0) & (np.cumsum(positive) > 0)
+    bad = np.flatnonzero(negative | zero_after)
+    return int(bad[0]) if bad.size else None

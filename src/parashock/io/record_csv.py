@@ -38,7 +38,7 @@ from parashock.io.csvtext import (
     split_row,
 )
 from parashock.io.fields import record_from_parts
-from parashock.io.record_bulk import numeric_body, samples_valid
+from parashock.io.record_bulk import bad_area, numeric_body, samples_valid
 from parashock.records import COLUMNS, TestRecord
 from parashock.units import parse_unit, to_si
 
@@ -156,7 +156,7 @@ def _parse_cell(cell: str, key: str, label: str, source, line: int) -> float:
 
 
 def _check_samples(array, canon, labels, line_numbers, source) -> None:
-    """Time strictly increasing; projected areas and diameters not negative."""
+    """Time strictly increasing; projected areas and diameters valid (:func:`bad_area`)."""
     time = array[:, canon.index("time")]
     steps = np.diff(time)
     if np.any(steps <= 0):
@@ -170,15 +170,20 @@ def _check_samples(array, canon, labels, line_numbers, source) -> None:
     for key in ("projected_area", "projected_diameter"):
         if key in canon:
             column = array[:, canon.index(key)]
-            negative = np.flatnonzero(column < 0)
-            if negative.size:
-                k = int(negative[0])
-                raise ValueRangeError(
-                    f"expected a value >= 0, found {column[k]:g}",
-                    source=source,
-                    line=line_numbers[k],
-                    field=labels[key],
+            k = bad_area(column)
+            if k is None:
+                continue
+            if column[k] < 0:
+                message = f"expected a value >= 0, found {column[k]:g}"
+            else:
+                seen = int(np.argmax(column > 0))
+                message = (
+                    "expected a value > 0 once the canopy is seen (a zero only before "
+                    f"the first value > 0, line {line_numbers[seen]}), found 0"
                 )
+            raise ValueRangeError(
+                message, source=source, line=line_numbers[k], field=labels[key]
+            )
 
 
 def _parse_header(lines, source):

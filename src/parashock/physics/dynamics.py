@@ -1,25 +1,6 @@
 """The physics of the forward model, shared by the reference and the batch solver.
 
-Everything here works on numpy arrays of cases (and on scalars), so that the
-reference solver (one case, ``solve_ivp``) and the batch solver (many cases at once)
-evaluate the very same equations.
-
-Initial phase, 0 <= T < T_0 (Eqs. 13, 14)::
-
-    dv/dt     = g cos(theta) - (rho v^2/2) [(C_D S)_l + (C_D S)_p] / (m_l + m_p)
-    dtheta/dt = -g sin(theta) / v
-
-Inflation, T_0 <= T (Eqs. 2, 3)::
-
-    m_T dv/dt = (m_l + m_p) g cos(theta) - (rho v^2/2) [(C_D S)_l + C_Dp Sp]
-                - (v/t_f) (dm_i/dT + dm_a/dT)
-    dtheta/dt = -(m_l + m_p) g sin(theta) / (m_T v)
-
-Riser force (Eq. 5, with the load's own drag): F = m_l (g cos(theta) - dv/dt) - D_l.
-
-In ``continuity`` mode the projected diameter is a state (continuity, Eqs. 4, 6)::
-
-    dDp/dt = S_in(Dp) phi(T) v / (dV/dDp)         while Dp < Dp_max
+The equations are written out in :mod:`~parashock.physics.equations`.
 
 The names live in three modules, gathered here: the per-case constants
 (:mod:`~parashock.physics.cases`), the equations (:mod:`~parashock.physics.equations`)

@@ -10,7 +10,13 @@ __all__ = ["plot_history", "plot_force_comparison"]
 
 
 def plot_history(
-    result, path=None, units: str = "imperial", title: str | None = None, band=None
+    result,
+    path=None,
+    units: str = "imperial",
+    title: str | None = None,
+    band=None,
+    interval=None,
+    classic=None,
 ):
     """Force, velocity and projected area against time (one forward solution).
 
@@ -35,6 +41,13 @@ def plot_history(
     band : list of pandas.DataFrame, optional
         Histories solved with the edges of the functions' band; their envelope is
         shaded (how far the band moves the history, not an interval of the force).
+    interval : dict, optional
+        The prediction interval of the force history, shaded:
+        ``{"t": times [s], "low": [N], "high": [N], "level": 0.9}``
+        (:func:`parashock.intervals.history_interval`).
+    classic : dict of str to float, optional
+        F_max of the classic methods, drawn as markers at the model's peak time
+        (``{"Pflanz": [N], "Knacke": [N]}``).
 
     Returns
     -------
@@ -55,8 +68,29 @@ def plot_history(
             alpha=0.25,
             label="with the functions' band edges",
         )
+    if interval is not None:
+        axes[0].fill_between(
+            interval["t"],
+            scaled(np.asarray(interval["low"]), "force", units),
+            scaled(np.asarray(interval["high"]), "force", units),
+            color="tab:orange",
+            alpha=0.3,
+            label=f"{interval['level']:.0%} prediction interval",
+        )
+    for (name, force), marker in zip((classic or {}).items(), "sD^v", strict=False):
+        axes[0].plot(
+            [result.peak_time],
+            [scaled(force, "force", units)],
+            marker,
+            color="tab:green",
+            ms=7,
+            mfc="none",
+            label=f"{name}: F_max {_force_text(scaled(force, 'force', units))} "
+            f"{unit_of('force', units)}",
+        )
+    axes[0].plot(t, scaled(h["force"].to_numpy(), "force", units), "k-", label="model")
+    if band or interval is not None or classic:
         axes[0].legend(loc="best", fontsize=8)
-    axes[0].plot(t, scaled(h["force"].to_numpy(), "force", units), "k-")
     axes[0].axvline(result.filling_time, color="0.5", ls=":", lw=1)
     axes[0].set_ylabel(f"force [{unit_of('force', units)}]")
     axes[1].plot(t, scaled(h["velocity"].to_numpy(), "velocity", units), "k-")

@@ -21,6 +21,7 @@ from scipy import stats
 from parashock.cluster import dask_client
 from parashock.exceptions import InputError, OptionsError
 from parashock.io.fields import conditions_from_fields
+from parashock.progress import progress_bar, show_progress
 from parashock.sweeps.sampling import dispersed_cases, sample
 from parashock.sweeps.spec import Spec
 from parashock.sweeps.writers import Writer, check_writer
@@ -117,12 +118,10 @@ _SUMMARY_ROWS = 200_000
 below that, a regular subsample above (the percentiles come from every case)."""
 
 
-def _chunks(job: _Job, n: int, chunk: int, client, progress: bool):
+def _chunks(job: _Job, n: int, chunk: int, client, progress):
     """The chunks' rows in case order, computed in process or on the cluster."""
-    from tqdm.auto import tqdm
-
     bounds = [(s, min(s + chunk, n)) for s in range(0, n, chunk)]
-    bar = tqdm(total=n, desc="sweep", unit="case", disable=None if progress else True)
+    bar = progress_bar(progress, total=n, desc="sweep", unit="case")
     try:
         if client is None:
             for start, stop in bounds:
@@ -161,7 +160,7 @@ def sweep(
     scheduler: str | None = None,
     chunk: int = DEFAULT_CHUNK,
     level: float | None = None,
-    progress: bool = False,
+    progress: bool | str = "auto",
 ) -> tuple[pd.DataFrame | None, SweepSummary]:
     """Solve many cases in chunks, in process or on Dask; write or return the rows.
 
@@ -190,7 +189,10 @@ def sweep(
     level : float, optional
         Also each case's CV+ interval of F_max at this level (the table must carry
         the residuals; it costs one solve per fold and case: 30 times the sweep).
-    progress : bool, optional
+    progress : {"auto", True, False}, optional
+        A bar over the cases as their chunks finish (default ``"auto"``: when
+        stderr is a terminal or in Jupyter; :func:`~parashock.progress.show_progress`).
+        It changes no row.
 
     Returns
     -------
@@ -200,6 +202,7 @@ def sweep(
     from parashock.options import ModelOptions
 
     options = options or ModelOptions()
+    show_progress(progress)  # a bad value refused before any work
     if not isinstance(chunk, int) or chunk < 1:
         raise OptionsError(f"chunk: expected a whole number >= 1, found {chunk!r}")
     if out is not None:
