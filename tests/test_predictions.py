@@ -6,18 +6,13 @@ import numpy as np
 import pytest
 
 from parashock.data import shipped_functions_path
+from parashock.forward.batch import solve_batch
 from parashock.forward.reference import solve
 from parashock.functions import FunctionBand
-from parashock.intervals import (
-    Calibration,
-    band_histories,
-    history_interval,
-    prediction_interval,
-)
+from parashock.intervals import Calibration
 from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
-
-pytestmark = pytest.mark.xdist_group("predictions")
+from parashock.prediction import band_histories, history_interval, prediction_interval
 
 
 @pytest.fixture(scope="module")
@@ -25,26 +20,41 @@ def shipped_pair():
     return read_functions(shipped_functions_path("prescribed_area"))
 
 
-def test_the_interval_is_cv_plus_over_the_folds_solved_one_by_one(shipped_pair, usaf44):
+def _cv_plus_by_hand(calibration, fold_force, level):
+    """CV+ (Barber et al. 2021) of F_max from each fold's prediction, by its ranks."""
+    residuals = calibration.residuals["max_force"]
+    keep = np.isfinite(residuals)
+    centres = np.log(fold_force[calibration.fold_of])[keep]
+    r = residuals[keep]
+    n, alpha = r.size, 1 - level
+    low = np.sort(centres - r)[math.floor(alpha * (n + 1)) - 1]
+    high = np.sort(centres + r)[math.ceil((1 - alpha) * (n + 1)) - 1]
+    return math.exp(low), math.exp(high)
+
+
+@pytest.mark.parametrize(
+    "solver", ["batch", pytest.param("reference", marks=pytest.mark.slow)]
+)
+def test_the_interval_is_cv_plus_over_the_folds(shipped_pair, usaf44, solver):
     design = usaf44.replace(filling_time=None)
     calibration = Calibration.from_table(shipped_pair)
     options = ModelOptions(mode="prescribed_area")
     interval, why_not = prediction_interval(calibration, design, options, 0.8)
     assert why_not is None
-    # by hand: each fold pair solved by the reference solver (the library uses the
-    # batch solver), then the CV+ ranks of ln F_fold(i) -+ R_i (Barber et al. 2021)
-    fold_force = np.array([solve(f, design, options).max_force for f in calibration.folds])
-    residuals = calibration.residuals["max_force"]
-    keep = np.isfinite(residuals)
-    centres = np.log(fold_force[calibration.fold_of])[keep]
-    r = residuals[keep]
-    n, alpha = r.size, 0.2
-    low = np.sort(centres - r)[math.floor(alpha * (n + 1)) - 1]
-    high = np.sort(centres + r)[math.ceil((1 - alpha) * (n + 1)) - 1]
-    # batch (RK4 on the table's steps) against Radau at 1e-10: within 1e-4 relative
-    assert interval["max_force"][0] == pytest.approx(math.exp(low), rel=1e-4)
-    assert interval["max_force"][1] == pytest.approx(math.exp(high), rel=1e-4)
-    central = solve(shipped_pair, design, options).max_force
+    if solver == "batch":  # each fold solved alone (the library solves them together)
+        fold_force = np.array(
+            [solve_batch(f, [design], options).max_force[0] for f in calibration.folds]
+        )
+        tolerance = 1e-12
+    else:  # the reference solver (DOP853 at rtol 1e-10) against the batch's RK4
+        fold_force = np.array(
+            [solve(f, design, options).max_force for f in calibration.folds]
+        )
+        tolerance = 1e-4
+    low, high = _cv_plus_by_hand(calibration, fold_force, 0.8)
+    assert interval["max_force"][0] == pytest.approx(low, rel=tolerance)
+    assert interval["max_force"][1] == pytest.approx(high, rel=tolerance)
+    central = solve_batch(shipped_pair, [design], options).max_force[0]
     assert interval["max_force"][0] < central < interval["max_force"][1]
     assert set(interval) == {"max_force", "filling_time", "peak_time"}
 

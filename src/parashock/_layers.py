@@ -60,8 +60,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ),
     (
         "validation",
-        ("intervals", "validation"),
-        "grouped leave-out, CV+ intervals, Table 1",
+        ("intervals", "validation", "prediction"),
+        "grouped leave-out, CV+ intervals, Table 1, a design's interval",
     ),
     (
         "studies",

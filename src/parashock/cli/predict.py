@@ -108,8 +108,8 @@ def _missing_conditions(fields) -> str:
 def _run(args) -> int:
     import json
 
-    from parashock.intervals import prediction_interval
     from parashock.io.tables import read_functions
+    from parashock.prediction import prediction_interval
 
     conditions = _conditions_from_args(args)
     options = model_options(args)
@@ -178,8 +178,8 @@ def _figure(args, result, case):
     """The writer of ``--plot``: the history, its band, its interval, the classics."""
     from parashock.baselines import classic_estimates
     from parashock.cli._arguments import baseline_settings
-    from parashock.intervals import band_histories, history_interval
     from parashock.plots.forward_plots import plot_history
+    from parashock.prediction import band_histories, history_interval
 
     functions, conditions, options, imposed, calibration, interval, level = case
     band = shaded = None

@@ -44,7 +44,7 @@ def plot_history(
     interval : dict, optional
         The prediction interval of the force history, shaded:
         ``{"t": times [s], "low": [N], "high": [N], "level": 0.9}``
-        (:func:`parashock.intervals.history_interval`).
+        (:func:`parashock.prediction.history_interval`).
     classic : dict of str to float, optional
         F_max of the classic methods, drawn as markers at the model's peak time
         (``{"Pflanz": [N], "Knacke": [N]}``).
