@@ -161,3 +161,34 @@ def test_a_damaged_calibration_is_refused_where_the_table_is_read():
     lines[k] = "# intervals: " + json.dumps(record)
     with pytest.raises(FunctionTableError, match="intervals.*folds of"):
         parse_functions("\n".join(lines), source="damaged.csv")
+
+
+def test_bands_accept_any_truth_value():
+    assert extraction_options(None, bands=np.True_).bands == BandOptions()
+    assert extraction_options(None, bands=1).bands == BandOptions()
+    assert extraction_options(ExtractionOptions(bands=BandOptions()), bands=0).bands is None
+
+
+def test_derive_from_records_as_read_takes_their_film_full_open_area():
+    records = ps.read_dataset(REPO / "datasets" / "usaf-realistic").records[:5]
+    extractions = ps.extract_many(records, method="paper")
+    # the records passed as read (no Sp_max in their conditions) are measured first:
+    # the pair is the one derived from the extractions' own (measured) records
+    own = ps.derive(extractions, "select")
+    given = ps.derive(extractions, "select", records=records)
+    # every candidate's RMS F_max deviation, to the bit: the same Sp_max of each test
+    assert given.details["candidates"] == own.details["candidates"]
+    np.testing.assert_array_equal(own.functions.area_ratio, given.functions.area_ratio)
+
+
+def test_a_damaged_fold_column_is_named_with_its_file():
+    path = shipped_functions_path("prescribed_area")
+    lines = path.read_text().splitlines()
+    header = next(k for k, line in enumerate(lines) if not line.startswith("#"))
+    column = lines[header].split(",").index("fold_03_area_ratio")
+    row = lines[header + 5].split(",")
+    row[column] = "-0.5"
+    lines[header + 5] = ",".join(row)
+    with pytest.raises(FunctionTableError, match="fold 3: expected a positive area") as err:
+        parse_functions("\n".join(lines), source="damaged.csv")
+    assert err.value.source == "damaged.csv" and err.value.field == "fold_03_area_ratio"

@@ -66,7 +66,9 @@ def __getattr__(name: str):
     if module is None:
         try:  # a subpackage or module: ``ps.io``, ``ps.extraction``...
             return importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError:
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":  # a dependency missing inside it
+                raise
             raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value

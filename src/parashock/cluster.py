@@ -87,6 +87,10 @@ def _workers_ignore_interrupts():
     script = Path(folder) / "python"
     script.write_text(_IGNORE_INTERRUPTS)
     script.chmod(0o700)
+    if not os.access(script, os.X_OK):  # a temporary folder mounted noexec
+        shutil.rmtree(folder, ignore_errors=True)
+        yield
+        return
     python = spawn.get_executable()
     os.environ["PARASHOCK_WORKER_PYTHON"] = os.fsdecode(python)
     # the semaphore tracker, started meanwhile with this process's -W options, counts

@@ -373,10 +373,8 @@ class ExtractionOptions:
         bands = changes.pop("bands", self.bands)
         level = changes.pop("band_level", None)
         resamples = changes.pop("resamples", None)
-        if bands is True:
-            bands = self.bands or BandOptions()
-        elif bands is False:
-            bands = None
+        if isinstance(bands, bool | np.bool_ | int):  # bands=True, np.True_, 1, 0...
+            bands = (self.bands or BandOptions()) if bands else None
         if bands is not None and isinstance(bands, BandOptions):
             band_changes = {}
             if level is not None:

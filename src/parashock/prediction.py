@@ -146,6 +146,10 @@ def history_interval(
     batch = solve_pairs(calibration.folds, [conditions], options, histories=True)
     runs = [batch.history_arrays(k) for k in range(len(calibration.folds))]
     solved = [run for run in runs if run["t"].size]  # a fold that failed: NaN
+    if not solved:  # no fold could predict the design: no interval
+        times = np.linspace(0.0, 0.0, points)
+        nothing = np.full(points, np.nan)
+        return {"t": times, "low": nothing, "high": nothing.copy(), "level": level}
     end = min(float(run["t"][-1]) for run in solved)  # every fold's history holds it
     times = np.linspace(0.0, end, points)
     force = np.array(

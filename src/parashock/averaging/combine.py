@@ -24,6 +24,7 @@ from parashock.averaging.fit import (
 from parashock.conditions import condition_groups
 from parashock.exceptions import DataWarning, OptionsError, ParashockError
 from parashock.extraction import DEFAULT_GRID, ExtractionResult
+from parashock.extraction.fullopen import with_full_open_areas
 from parashock.forward.batch import solve_pairs
 from parashock.functions import FunctionBand, InputFunctions
 from parashock.options import (
@@ -227,7 +228,10 @@ def derive(
         )
     grid = DEFAULT_GRID if grid is None else np.asarray(grid, dtype=float)
     options = options or ModelOptions()
-    records = list(records) if records is not None else [e.record for e in extractions]
+    if records is None:
+        records = [e.record for e in extractions]  # the full-open step taken already
+    else:  # the caller's: each test's own Sp_max (from its film), as extraction's
+        records = with_full_open_areas(records)
     tests = [e.test_id for e in extractions]
     area, inflow = _stack(extractions, grid)
     extra = _spread(area, inflow)

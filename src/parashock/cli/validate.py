@@ -127,9 +127,10 @@ def _leave_out_report(args, extractions, modes, options, baselines):
 
 def _table_report(args, dataset, functions, tables, modes, options, baselines):
     """The report of the tables' functions, with the intervals their residuals give."""
+    from parashock.extraction.fullopen import with_full_open_areas
     from parashock.validation import validate
 
-    tests = list(dataset)
+    tests = with_full_open_areas(dataset)  # once: validate and the intervals share it
     if not tests:
         raise UsageError("expected tests to validate against, found none")
     names = {

@@ -379,7 +379,13 @@ def _calibration(frame: pd.DataFrame, text, source) -> tuple[FoldCalibration, li
                 f"{FOLD_PREFIX}{k:02d}_inflow_ratio",
             ]
             area, inflow = (frame[n].to_numpy() for n in names)
-            folds.append(InputFunctions(T, area, inflow))
+            try:
+                folds.append(InputFunctions(T, area, inflow))
+            except FunctionTableError as exc:
+                column = names[1] if exc.field == "inflow_ratio" else names[0]
+                raise FunctionTableError(
+                    f"fold {k}: {exc.message}", source=source, field=column
+                ) from None
             columns.extend(names)
         residuals = {
             q: np.array([np.nan if r is None else r for r in record["residuals"][q]])
