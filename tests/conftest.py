@@ -21,6 +21,29 @@ PREDICT_44 = [
 ]
 REPO = Path(__file__).resolve().parents[1]
 
+# a Monte Carlo dispersion of four conditions, one of each distribution but lognormal
+DISPERSION = """
+[vary.suspended_weight]
+distribution = "normal"
+std = "30 lbf"
+
+[vary.snatch_velocity]
+distribution = "uniform"
+low = "220 ft/s"
+high = "280 ft/s"
+
+[vary.altitude]
+distribution = "triangular"
+low = "3000 ft"
+mode = "5000 ft"
+high = "8000 ft"
+
+[vary.nominal_diameter]
+distribution = "list"
+values = ["33 ft", "35 ft"]
+weights = [1, 3]
+"""
+
 
 @pytest.fixture
 def data_dir() -> Path:

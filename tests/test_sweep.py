@@ -17,6 +17,7 @@ from parashock.io import read_matrix
 from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
 from parashock.sweeps import read_spec, sample, sweep
+from tests.conftest import DISPERSION
 
 pytestmark = pytest.mark.xdist_group("sweep")
 
@@ -38,29 +39,6 @@ def _spec(tmp_path, body: str, cases=300, sampling="random", name="spec.toml"):
         + textwrap.dedent(body)
     )
     return path
-
-
-DISPERSION = """
-[vary.suspended_weight]
-distribution = "normal"
-std = "30 lbf"
-
-[vary.snatch_velocity]
-distribution = "uniform"
-low = "220 ft/s"
-high = "280 ft/s"
-
-[vary.altitude]
-distribution = "triangular"
-low = "3000 ft"
-mode = "5000 ft"
-high = "8000 ft"
-
-[vary.nominal_diameter]
-distribution = "list"
-values = ["33 ft", "35 ft"]
-weights = [1, 3]
-"""
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,7 @@ Function tables are read and written in the ``# parashock functions v1`` format 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -285,18 +286,7 @@ class InputFunctions:
 
     def replace(self, **changes) -> InputFunctions:
         """A copy with some fields changed (validated again)."""
-        fields = {
-            "T": self.T,
-            "area_ratio": self.area_ratio,
-            "inflow_ratio": self.inflow_ratio,
-            "extra": self.extra,
-            "metadata": dict(self.metadata),
-            "source": self.source,
-            "band": self.band,
-            "calibration": self.calibration,
-        }
-        fields.update(changes)
-        return InputFunctions(**fields)
+        return dataclasses.replace(self, **{"metadata": dict(self.metadata), **changes})
 
     def __repr__(self) -> str:
         method = self.metadata.get("method", "?")

@@ -46,6 +46,7 @@ __all__ = [
     "MIN_GROUPS",
     "Calibration",
     "cv_plus_bounds",
+    "cv_plus_interval",
     "cv_plus_ranks",
     "resolvable_levels",
     "resolution_note",
@@ -102,6 +103,33 @@ def cv_plus_bounds(centres: np.ndarray, residuals: np.ndarray, level: float):
         low = np.sort(centres - residuals[:, None], axis=0)[lo_rank - 1]
     if hi_rank <= n:
         high = np.sort(centres + residuals[:, None], axis=0)[hi_rank - 1]
+    return low, high
+
+
+def cv_plus_interval(predicted, residuals, level: float):
+    """The CV+ interval of predictions (not logs), NaN where there is none.
+
+    Parameters
+    ----------
+    predicted : numpy.ndarray
+        Each calibration test's fold prediction for each case, shape (n, m). [SI]
+    residuals : numpy.ndarray
+        Their out-of-sample ``|ln(measured / predicted)|``, shape (n,).
+    level : float
+        1 - alpha.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(low, high)`` [SI], shape (m,): :func:`cv_plus_bounds` on the log scale,
+        exponentiated; NaN (never 0 or inf) where the tests are too few for the level.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        centres = np.log(np.maximum(predicted, 0.0))
+    low, high = cv_plus_bounds(centres, residuals, level)
+    with np.errstate(over="ignore", invalid="ignore"):
+        low = np.where(np.isfinite(low), np.exp(low), np.nan)
+        high = np.where(np.isfinite(high), np.exp(high), np.nan)
     return low, high
 
 
@@ -302,14 +330,9 @@ class Calibration(FoldCalibration):
         predictions = _predict(self.folds, list(conditions), self.mode, options)
         out = {}
         for q in QUANTITIES:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                centres = np.log(predictions[q][self.fold_of])
-            low, high = cv_plus_bounds(centres, self.residuals[q], level)
-            # too few tests for the level: no interval (NaN), never [0, inf]
-            with np.errstate(over="ignore", invalid="ignore"):
-                low = np.where(np.isfinite(low), np.exp(low), np.nan)
-                high = np.where(np.isfinite(high), np.exp(high), np.nan)
-            out[q] = (low, high)
+            out[q] = cv_plus_interval(
+                predictions[q][self.fold_of], self.residuals[q], level
+            )
         return out
 
     def attach(self, functions: InputFunctions) -> InputFunctions:

@@ -112,6 +112,11 @@ GROUP_BOOTSTRAP_RESAMPLES = 400
 (:func:`parashock.averaging.derive`). [-]"""
 
 
+def _check_choice(name: str, value, allowed) -> None:
+    if not isinstance(value, str) or value not in allowed:
+        raise OptionsError(f"{name}: expected one of {', '.join(allowed)}, found {value!r}")
+
+
 @dataclass(frozen=True)
 class ModelOptions:
     """Options of the opening-shock model.
@@ -170,10 +175,7 @@ class ModelOptions:
             "initial_phase": (self.initial_phase, INITIAL_PHASE_RULES),
         }
         for name, (value, allowed) in checks.items():
-            if value not in allowed:
-                raise OptionsError(
-                    f"{name}: expected one of {', '.join(allowed)}, found {value!r}"
-                )
+            _check_choice(name, value, allowed)
         if not 0 <= self.initial_phase_end < 1:
             raise OptionsError(
                 f"initial_phase_end: expected 0 <= T_0 < 1, found {self.initial_phase_end}"
@@ -192,11 +194,6 @@ class ModelOptions:
     def replace(self, **changes) -> ModelOptions:
         """Return a copy with some options changed."""
         return replace(self, **changes)
-
-
-def _check_choice(name: str, value, allowed) -> None:
-    if not isinstance(value, str) or value not in allowed:
-        raise OptionsError(f"{name}: expected one of {', '.join(allowed)}, found {value!r}")
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ import numpy as np
 from parashock.forward.batch import solve_pairs
 from parashock.forward.reference import solve
 from parashock.functions import InputFunctions
-from parashock.intervals import Calibration, check_level, cv_plus_bounds
+from parashock.intervals import Calibration, check_level, cv_plus_interval
 
 __all__ = ["prediction_interval", "history_interval", "band_histories"]
 
@@ -158,10 +158,7 @@ def history_interval(
             for run in runs
         ]
     )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        centres = np.log(np.maximum(force, 0.0))[calibration.fold_of]
-    low, high = cv_plus_bounds(centres, calibration.residuals["max_force"], level)
-    with np.errstate(over="ignore", invalid="ignore"):
-        low = np.where(np.isfinite(low), np.exp(low), np.nan)
-        high = np.where(np.isfinite(high), np.exp(high), np.nan)
+    low, high = cv_plus_interval(
+        force[calibration.fold_of], calibration.residuals["max_force"], level
+    )
     return {"t": times, "low": low, "high": high, "level": level}

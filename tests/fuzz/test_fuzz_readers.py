@@ -25,6 +25,7 @@ import pytest
 import parashock as ps
 from parashock.ingest import import_test, read_manifest, read_test_sheet, scan_log
 from parashock.ingest.logs import read_log
+from tests.conftest import DISPERSION
 
 from .harness import (
     CAMPAIGN,
@@ -128,7 +129,8 @@ FLIGHTS = [
         {"acceleration_column": "AccX,AccY,AccZ", "counter_column": "Fraction"},
     ),
 ]
-SPEC = """cases = 40
+SPEC = (
+    """cases = 40
 seed = 11
 sampling = "random"
 
@@ -138,31 +140,14 @@ suspended_weight = "600 lbf"
 snatch_velocity = "250 ft/s"
 altitude = "5000 ft"
 
-[vary.suspended_weight]
-distribution = "normal"
-std = "30 lbf"
-
-[vary.snatch_velocity]
-distribution = "uniform"
-low = "220 ft/s"
-high = "280 ft/s"
-
-[vary.altitude]
-distribution = "triangular"
-low = "3000 ft"
-mode = "5000 ft"
-high = "8000 ft"
-
-[vary.nominal_diameter]
-distribution = "list"
-values = ["33 ft", "35 ft"]
-weights = [1, 3]
 
 [vary.parachute_weight]
 distribution = "lognormal"
 median = "20 lbf"
 sigma = 0.1
 """
+    + DISPERSION
+)
 
 # cases a target in the default suite; the long campaign shares PARASHOCK_FUZZ_CASES
 # among the targets in the same proportions

@@ -21,6 +21,7 @@ import parashock as ps
 from parashock.cli import main
 from parashock.exceptions import InputError, ParashockError, UnitError
 from parashock.ingest import import_test, read_film, read_log, read_manifest
+from tests.conftest import PREDICT_44
 
 from .harness import (
     REGRESSION_LIMIT,
@@ -56,17 +57,7 @@ time [s],force [lbf],projected_area [ft^2]
 0.020,36.0,
 0.040,37.2,11.0
 """
-PREDICT = [
-    "predict",
-    "--nominal-diameter",
-    "28 ft",
-    "--suspended-weight",
-    "439 lbf",
-    "--snatch-velocity",
-    "225 ft/s",
-    "--altitude",
-    "6075 ft",
-]
+PREDICT = PREDICT_44
 
 
 # ---------------------------------------------------------------------- helpers

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from parashock.cli._common import (
-    OUTPUT_KINDS,
     UsageError,
+    check_kind,
     check_outputs,
     count,
     print_skipped,
@@ -66,17 +66,10 @@ def required_out(args) -> Path:
     return Path(args.out)
 
 
-_FIGURE_SUFFIXES = OUTPUT_KINDS["figure"][1]
-
-
 def figure_path(text) -> Path:
     """A figure's path, its format from its suffix (PNG, SVG or PDF)."""
-    path = Path(text)
-    if path.suffix.lower() not in _FIGURE_SUFFIXES:
-        raise UsageError(
-            f"option --plot: expected a figure FIG.png, .svg or .pdf, found '{text}'"
-        )
-    return path
+    check_kind("--plot", text, "figure")
+    return Path(text)
 
 
 def log_figure(log, events, path: Path):
