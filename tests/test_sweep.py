@@ -212,6 +212,11 @@ def test_quasi_random_samplings_fill_the_strata(tmp_path, sampling):
         ('[vary.colour]\ndistribution = "uniform"\nlow = 1\nhigh = 2\n', "colour"),
         ('[vary.snatch_velocity]\ndistribution = "uniform"\nlow = "3 ft"\nhigh = "4 ft"\n',
          "velocity"),
+        # a sigma of 1e999 (the long fuzz campaign's): inf, and the draws with it
+        ('[vary.parachute_weight]\ndistribution = "lognormal"\nmedian = "20 lbf"\n'
+         'sigma = 1e999\n', "finite sigma"),
+        ('[vary.parachute_weight]\ndistribution = "lognormal"\nmedian = "20 lbf"\n'
+         'sigma = 50\n', "sigma <= 5"),
     ],
 )  # fmt: skip
 def test_bad_spec_exits_2_and_writes_nothing(tmp_path, capsys, body, word):

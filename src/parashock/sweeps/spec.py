@@ -149,9 +149,23 @@ def _distribution(key: str, table, nominal: dict, source) -> Distribution:
     return Distribution(key, kind, parameters)
 
 
+SIGMA_LIMIT = 5.0
+"""The largest sigma of a lognormal dispersion (ln of the spread): a factor of e^5 =
+148 per standard deviation is no design's uncertainty, and beyond the draws leave
+floating point. [-]"""
+
+
 def _check_parameters(kind, p, source, where) -> None:
     bad = None
-    if kind == "normal" and not p["std"] > 0:
+    for name, value in p.items():  # parameters are finite whatever the distribution
+        if not np.isfinite(value):
+            raise ValueRangeError(
+                f"expected a finite {name}, found {value!r}", source=source,
+                field=f"{where}.{name}",
+            )  # fmt: skip
+    if kind == "lognormal" and not p["sigma"] <= SIGMA_LIMIT:
+        bad = f"sigma <= {SIGMA_LIMIT:g} (ln of the spread), found {p['sigma']:g}"
+    elif kind == "normal" and not p["std"] > 0:
         bad = f"a standard deviation > 0 (a constant goes in [nominal]), found {p['std']:g}"
     elif kind == "lognormal" and not (p["sigma"] > 0 and p["median"] > 0):
         bad = "sigma > 0 (a constant goes in [nominal]) and a positive median"
