@@ -119,14 +119,14 @@ def _close_quietly(*closables) -> None:
     handler = None
     with contextlib.suppress(ValueError):  # off the main thread: keep the handler
         handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    logger = logging.getLogger("distributed")
-    level, logger.level = logger.level, logging.CRITICAL + 1
+    # silent for the rest of the run: the cluster's loop logs its streams' close
+    # after close() returns (the run ends on this failure or interrupt anyway)
+    logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
     try:
         for item in closables:
             with contextlib.suppress(Exception):
                 item.close()
     finally:
-        logger.setLevel(level)
         if handler is not None:
             signal.signal(signal.SIGINT, handler)
 
