@@ -138,19 +138,22 @@ def test_initial_diameter_outside_the_canopy_is_refused(truth_pair, usaf44):
         solve_batch(truth_pair, [case(64, 2200, 205), usaf44], options)
 
 
+@pytest.mark.parametrize("search_steps", [1, 0])
 @pytest.mark.parametrize("mode", ["prescribed_area", "continuity"])
-def test_a_close_filling_time_guess_saves_passes(truth_pair, mode):
+def test_a_close_filling_time_guess_saves_passes(truth_pair, mode, search_steps):
     options = ModelOptions(mode=mode)
-    first = solve_batch(truth_pair, CASES, options, histories=False)
+    kw = {"histories": False, "search_steps": search_steps}
+    first = solve_batch(truth_pair, CASES, options, **kw)
     # a guess 1e-4 off, as from the last step of a fit; NaN: the default start
     guess = first.filling_time * (1 + 1e-4)
     guess[0] = np.nan
-    again = solve_batch(
-        truth_pair, CASES, options, histories=False, filling_time_guess=guess
-    )
+    again = solve_batch(truth_pair, CASES, options, filling_time_guess=guess, **kw)
     # the iteration stops on a step below tol = 1e-10: both land within it of the root
     np.testing.assert_allclose(again.filling_time, first.filling_time, rtol=1e-10)
     np.testing.assert_allclose(again.max_force, first.max_force, rtol=1e-8)
-    before = first.info["filling_time_evaluations"]
-    after = again.info["filling_time_evaluations"]
+    # the guess saves passes of the search (at one step an interval) or, without a
+    # search, of the iteration itself
+    key = "filling_time_search_evaluations" if search_steps else "filling_time_evaluations"
+    before = first.info[key]
+    after = again.info[key]
     assert after[0] == before[0] and np.all(after[1:] < before[1:])

@@ -170,9 +170,11 @@ def test_shipped_fit_tables_carry_calibrated_intervals(shipped, mode):
     rows = np.arange(len(records))
     own = predicted[groups, rows]
     measured = np.array([r.max_force for r in records])
-    # the stored residuals are those of the stored folds
+    # the stored residuals are those of the stored folds: F_max within 1e-9 relative
+    # (the filling time is found to 1e-10, so F_max moves by ~1e-11 with the path
+    # of its iteration)
     np.testing.assert_allclose(
-        calibration.residuals["max_force"], np.abs(np.log(measured / own)), rtol=1e-9
+        calibration.residuals["max_force"], np.abs(np.log(measured / own)), atol=1e-9
     )
     inside = []
     for i in rows:

@@ -47,8 +47,8 @@ def test_batch_marks_a_peak_at_snatch_and_a_long_fill():
     functions = read_functions(shipped_functions_path("prescribed_area"))
     cases = [
         _case("28 ft", "439 lbf", "225 ft/s"),  # the paper's C-9: in range
-        _case("100 ft", "5 lbf", "600 ft/s"),  # a light large canopy at speed
-        _case("120 ft", "5 lbf", "20 ft/s"),  # and slow
+        _case("28 ft", "20 lbf", "600 ft/s"),  # a light canopy at speed
+        _case("50 ft", "150 lbf", "400 ft/s"),  # t_f = 11.5 s: a long fill
     ]
     batch = solve_batch(functions, cases, ModelOptions(), histories=True)
     assert batch.status(0) == "ok"
@@ -66,6 +66,22 @@ def test_batch_marks_a_peak_at_snatch_and_a_long_fill():
         assert (beyond or long) == ("beyond" in batch.status(k)) or at_snatch
 
 
+def test_a_filling_time_at_the_jump_to_a_stalled_pass_is_a_failure():
+    # 100 ft, 5 lbf at 600 ft/s: the reference solver fills in t_f = 291 s; at the
+    # batch's fixed steps every pass beyond t_f = 31 s stops the load within a step,
+    # so its condition jumps there from -0.93 to the stall. A bracket closing on the
+    # jump is no root: the case fails (it once came out as t_f = 40 s). Likewise
+    # 120 ft, 5 lbf at 20 ft/s (reference: t_f = 419 s, F_max = 22.4 N; once 274 s
+    # and 27.7 N)
+    functions = read_functions(shipped_functions_path("prescribed_area"))
+    cases = [_case("100 ft", "5 lbf", "600 ft/s"), _case("120 ft", "5 lbf", "20 ft/s")]
+    for engine in ("numba", "numpy"):
+        batch = solve_batch(functions, cases, errors="report", engine=engine)
+        for k in range(2):
+            assert batch.status(k).startswith("failed: no filling time found")
+            assert "use the reference solver" in batch.failures[k]
+
+
 def test_a_result_that_is_not_finite_and_positive_is_a_failure():
     functions = read_functions(shipped_functions_path("prescribed_area"))
     bad = InputFunctions(functions.T, functions.area_ratio, functions.inflow_ratio * 1e-12)
@@ -78,7 +94,7 @@ def test_a_result_that_is_not_finite_and_positive_is_a_failure():
 
 def test_sweep_status_and_summary_count_the_marked_cases():
     functions = read_functions(shipped_functions_path("prescribed_area"))
-    cases = [_case("28 ft", "439 lbf", "225 ft/s"), _case("100 ft", "5 lbf", "600 ft/s")]
+    cases = [_case("28 ft", "439 lbf", "225 ft/s"), _case("28 ft", "20 lbf", "600 ft/s")]
     table, summary = sweep(functions, cases)
     assert list(table["status"]) == ["ok", "extrapolated: peak at snatch"]
     assert summary.extrapolated == 1 and summary.failed == 0

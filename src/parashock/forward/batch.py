@@ -65,6 +65,17 @@ def _as_list(functions, n):
     return [first[k] for k in range(len(unique))], pair_of_case
 
 
+def _search_steps(search_steps, steps_per_interval) -> int:
+    """The search's steps per interval; 0 for a one-phase iteration."""
+    if isinstance(search_steps, bool) or not isinstance(search_steps, int | np.integer):
+        raise OptionsError(
+            f"search_steps: expected a whole number of steps, found {search_steps!r}"
+        )
+    if search_steps < 0:
+        raise OptionsError(f"search_steps: expected 0 or more, found {search_steps}")
+    return int(search_steps) if search_steps < steps_per_interval else 0
+
+
 def solve_batch(
     functions,
     conditions: Sequence[Conditions],
@@ -72,6 +83,7 @@ def solve_batch(
     *,
     filling_time=None,
     steps_per_interval: int = 4,
+    search_steps: int = 1,
     histories: bool = True,
     errors: str = "raise",
     chunk_size: int = 2048,
@@ -105,6 +117,12 @@ def solve_batch(
         grid, over the paper's range of cases, F_max agrees with the reference
         solver to 5e-9, t_f to 6e-10 and the peak time to 2e-8 of t_f; 2 is ~16
         times less exact and twice as fast).
+    search_steps : int, optional
+        RK4 steps per table interval of the filling-time search (default 1): with
+        fewer than ``steps_per_interval`` the iteration first finds the root at
+        these steps, then finishes at the full steps from it in about two passes.
+        Its t_f agrees with that of the one-phase iteration (``search_steps`` equal
+        to ``steps_per_interval``, or 0) to ``tol``, not bit for bit.
     histories : bool, optional
         Return the histories at the solver's nodes (``False`` for summaries only).
     errors : {"raise", "report"}, optional
@@ -183,6 +201,8 @@ def solve_batch(
     chunk_histories: list[dict] = []
     failures: dict[int, str] = {}
     evaluations = np.zeros(n, dtype=int)
+    search_evaluations = np.zeros(n, dtype=int)
+    steps = (steps_per_interval, _search_steps(search_steps, steps_per_interval))
     starts = range(0, n, chunk_size)
     if progress:
         from tqdm.auto import tqdm
@@ -197,12 +217,12 @@ def solve_batch(
         solving = (tf, histories, tol, max_iterations, guess, *window)
         if engine == "numba":
             values, hist, chunk_failures, evals = solve_chunk(
-                stack, pair_of_case[part], cases, steps_per_interval, *solving
+                stack, pair_of_case[part], cases, steps, *solving
             )
         else:
-            chunk = Chunk(stack, pair_of_case[part], cases, steps_per_interval)
+            chunk = Chunk(stack, pair_of_case[part], cases, *steps)
             values, hist, chunk_failures, evals = chunk.solve(*solving)
-        evaluations[part] = evals
+        evaluations[part], search_evaluations[part] = evals
         for key in keys:
             summary[key][part] = values[key]
         failures.update({start + k: why for k, why in chunk_failures.items()})
@@ -220,7 +240,9 @@ def solve_batch(
         "solver": "batch RK4",
         "engine": engine,
         "steps_per_interval": steps_per_interval,
+        "search_steps": steps[1],
         "filling_time_evaluations": evaluations,
+        "filling_time_search_evaluations": search_evaluations,
     }
     if end_state is not None:
         bad = np.zeros(n, dtype=bool)

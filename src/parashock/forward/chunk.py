@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from parashock.forward.fillingtime import FillingTimeChunk
-from parashock.forward.peaks import segment_peaks
+from parashock.forward.peaks import BATCH_PEAK_ITERATIONS, segment_peaks
 from parashock.forward.results import history_columns
 from parashock.forward.stages import stage_row
 from parashock.physics.dynamics import (
@@ -123,7 +123,9 @@ class Chunk(FillingTimeChunk):
         for force, empty in zip(force_list, empties, strict=False):
             # a segment a case does not reach: below every force, and finite
             force[empty, :] = _NO_FORCE
-        t_peak, f_max = segment_peaks(node_list, force_list, evaluators)
+        t_peak, f_max = segment_peaks(
+            node_list, force_list, evaluators, BATCH_PEAK_ITERATIONS
+        )
         for k in np.flatnonzero(~np.isfinite(f_max)):
             failures.setdefault(int(k), "the force history is not finite")
         result = {
@@ -227,17 +229,19 @@ class Chunk(FillingTimeChunk):
         tuple
             ``(summary, histories, failures, evaluations)``: summary columns and
             history arrays with NaN for the failed cases, their reasons by index,
-            and the filling-time evaluations per case.
+            and the filling-time evaluations per case (fine passes, search
+            passes).
         """
         n = self.cases.n
         keys = SUMMARY_KEYS
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if imposed is None:
-                tf, failures, evaluations = self.solve_filling_time(
+                tf, failures, *evaluations = self.solve_filling_time(
                     tol, max_iterations, guess
                 )
             else:
-                tf, failures, evaluations = imposed, {}, np.zeros(n, dtype=int)
+                tf, failures = imposed, {}
+                evaluations = [np.zeros(n, dtype=int), np.zeros(n, dtype=int)]
             ok = np.isfinite(tf)
             tf_run = np.where(ok, tf, 1.0)
             if duration is None and start is None:

@@ -167,8 +167,9 @@ def solve_chunk(
         The pair of each case of the chunk.
     cases : Cases
         The chunk's cases.
-    steps : int
-        RK4 steps per table interval.
+    steps : tuple of int
+        RK4 steps per table interval: the run's and the filling-time search's (0:
+        none).
     imposed : numpy.ndarray or None
         Imposed t_f per case [s], or ``None`` (from continuity).
     histories : bool
@@ -188,6 +189,9 @@ def solve_chunk(
     tuple
         ``(summary, histories, failures, evaluations)``, as ``Chunk.solve``'s.
     """
+    steps, search = steps
+    import numba
+
     from parashock.forward.kernel_block import solve_cases
 
     options = cases.options
@@ -216,6 +220,7 @@ def solve_chunk(
     codes = np.zeros(n, dtype=np.int64)
     values = np.full(n, np.nan)
     evaluations = np.zeros(n, dtype=np.int64)
+    search_evaluations = np.zeros(n, dtype=np.int64)
     parts = [slice(0, n)]
     if histories:
         per_part = max(1, _HISTORY_BYTES // (8 * 8 * width))
@@ -233,6 +238,7 @@ def solve_chunk(
                 rate,
                 inflow,
                 int(steps),
+                int(search),
                 h,
                 float(tol),
                 int(max_iterations),
@@ -248,6 +254,8 @@ def solve_chunk(
                 codes[part],
                 values[part],
                 evaluations[part],
+                search_evaluations[part],
+                numba.get_num_threads(),
             )
         if histories:  # each part trimmed to the nodes its cases used
             used = int(np.max(np.sum(np.isfinite(hist[:, 0, :]), axis=1), initial=1))
@@ -278,7 +286,7 @@ def solve_chunk(
         rows[bad] = np.nan
         tf = result["filling_time"]
         hist_out = history_columns(*(rows[:, k, :] for k in range(8)), tf[:, None])
-    return result, hist_out, failures, evaluations
+    return result, hist_out, failures, (evaluations, search_evaluations)
 
 
 def _failures(codes, values, max_iterations) -> dict[int, str]:

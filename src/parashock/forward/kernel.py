@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
+from parashock.forward.fillingtime import ROOT_RESIDUAL, SEARCH_TOLERANCE
 from parashock.forward.kernel_terms import (
     INFLATION,
     INITIAL,
@@ -44,6 +45,8 @@ __all__ = [
     "residual",
     "first_guess",
     "filling_time",
+    "start_point",
+    "newton_point",
     "second_point",
     "secant_step",
 ]
@@ -305,7 +308,8 @@ def secant_step(xa, ra, xb, rb, lo, hi, tol):
     The bracket [lo, hi] narrowed by the residual rb at xb, the next point (secant
     inside the bracket, else its geometric middle, else halving or doubling), and
     whether the iteration has converged: a residual at round-off, a step below
-    ``tol`` relative, or a bracket narrower than that. Returns ``(converged, t_f,
+    ``tol`` relative, or a bracket narrower than that, the last two only with the
+    residual below ``ROOT_RESIDUAL``. Returns ``(converged, t_f,
     next, lo, hi)``. [s]
     """
     if rb < 0:
@@ -323,6 +327,8 @@ def secant_step(xa, ra, xb, rb, lo, hi, tol):
         xn = xb / 2 if rb > 0 else xb * 2
     if abs(rb) <= 1e-14:
         return True, xb, xn, lo, hi
+    if not abs(rb) <= ROOT_RESIDUAL:
+        return False, math.nan, xn, lo, hi  # a jump (a stall), not a root
     if abs(xn - xb) <= tol * xb:
         return True, xn, xn, lo, hi
     if bracketed and hi - lo <= tol * xb:
@@ -331,27 +337,71 @@ def secant_step(xa, ra, xb, rb, lo, hi, tol):
 
 
 @njit(cache=True, error_model="numpy")
-def filling_time(case, opt, tab, steps, tol, max_iterations, guess, nodes, store):
-    """t_f by the numpy path's safeguarded secant iteration, for one case.
-
-    Returns ``(t_f, failure code, last t_f, evaluations)``.
-    """
-    x0 = first_guess(case, opt, tab, steps, nodes)
+def start_point(case, opt, tab, steps, guess, nodes):
+    """A case's first t_f: its guess where it has one, else the first guess. [s]"""
     if math.isfinite(guess) and guess > 0:
-        x0 = guess
-    r0, hopeless = residual(x0, case, opt, tab, steps, nodes, store)
-    if hopeless:
-        return math.nan, 1, x0, 1
-    x1, lo, hi = second_point(x0, r0, case, opt)
-    xa, ra, xb = x0, r0, x1
+        return guess
+    return first_guess(case, opt, tab, steps, nodes)
+
+
+@njit(cache=True, error_model="numpy")
+def newton_point(x0, r0, slope):
+    """The fine iteration's second t_f from the search's slope (NaN: none). [s]"""
+    x1 = x0 - r0 / slope
+    usable = math.isfinite(x1) and 0.5 * x0 < x1 < 2 * x0 and r0 < _STALL
+    return x1 if usable else math.nan
+
+
+@njit(cache=True, error_model="numpy")
+def _secant(x0, r0, x1, case, opt, tab, steps, tol, max_iterations, nodes, store):
+    """The safeguarded secant iteration from (x0, r0); ``x1`` NaN: the model's.
+
+    Returns ``(t_f, failure code, last t_f, evaluations, last secant slope)``.
+    """
+    model, lo, hi = second_point(x0, r0, case, opt)
+    xa, ra, xb = x0, r0, x1 if x1 == x1 else model
     evaluations = 1
     for _ in range(max_iterations):
         rb, hopeless = residual(xb, case, opt, tab, steps, nodes, store)
         evaluations += 1
         if hopeless:
-            return math.nan, 1, xb, evaluations
+            return math.nan, 1, xb, evaluations, math.nan
         converged, tf, xn, lo, hi = secant_step(xa, ra, xb, rb, lo, hi, tol)
         if converged:
-            return tf, 0, xb, evaluations
+            return tf, 0, xb, evaluations, (rb - ra) / (xb - xa)
         xa, ra, xb = xb, rb, xn
-    return math.nan, 2, xb, evaluations
+    return math.nan, 2, xb, evaluations, math.nan
+
+
+@njit(cache=True, error_model="numpy")
+def filling_time(case, opt, tab, steps, search, tol, max_iterations, guess, nodes, store):
+    """t_f by the numpy path's safeguarded secant iteration, for one case.
+
+    With ``0 < search < steps`` a search at ``search`` steps an interval comes
+    first (``FillingTimeChunk.solve_filling_time``). Returns ``(t_f, failure
+    code, last t_f, evaluations, search evaluations)``.
+    """
+    searched = math.nan
+    slope = math.nan
+    search_evaluations = 0
+    if 0 < search < steps:
+        x0 = start_point(case, opt, tab, search, guess, nodes)
+        r0, hopeless = residual(x0, case, opt, tab, search, nodes, store)
+        search_evaluations = 1
+        if not hopeless:
+            found, code, _, search_evaluations, slope = _secant(
+                x0, r0, math.nan, case, opt, tab, search,
+                max(tol, SEARCH_TOLERANCE), max_iterations, nodes, store,
+            )  # fmt: skip
+            if code == 0:
+                searched = found
+    ok = math.isfinite(searched) and math.isfinite(slope) and slope != 0
+    x0 = searched if ok else start_point(case, opt, tab, steps, guess, nodes)
+    r0, hopeless = residual(x0, case, opt, tab, steps, nodes, store)
+    if hopeless:
+        return math.nan, 1, x0, 1, search_evaluations
+    x1 = newton_point(x0, r0, slope) if ok else math.nan
+    tf, code, last, evaluations, _ = _secant(
+        x0, r0, x1, case, opt, tab, steps, tol, max_iterations, nodes, store
+    )
+    return tf, code, last, evaluations, search_evaluations

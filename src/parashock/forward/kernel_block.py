@@ -19,9 +19,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from parashock.forward.fillingtime import SEARCH_TOLERANCE
 from parashock.forward.kernel import (
     filling_time,
     knot_nodes,
+    newton_point,
     open_nodes,
     secant_step,
     second_point,
@@ -95,7 +97,7 @@ def _residuals(x, active, cases, opt, segs, stalled, y, r, hopeless):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_guesses(cases, opt, tab, steps, nodes, out):
+def _first_guesses(cases, opt, tab, steps, nodes, tabs, out):
     """Each lane's first t_f: dV / (v_s int S_in phi dT), or 8 D0 / v_s. [s]"""
     lanes = cases.shape[0]
     if opt[0] > 0.5:
@@ -104,7 +106,6 @@ def _first_guesses(cases, opt, tab, steps, nodes, out):
         return
     grid, area, rate, inflow = tab
     count = knot_nodes(0.0, 1.0, grid, steps, nodes)
-    tabs = np.empty((3, 2 * count - 1, lanes))
     lane_tables(nodes, count, cases, grid, area, rate, inflow, tabs)
     total = np.zeros(lanes)
     prev = np.zeros(lanes)
@@ -123,35 +124,42 @@ def _first_guesses(cases, opt, tab, steps, nodes, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _block_filling_times(
-    cases,
-    opt,
-    segs,
-    tab,
-    steps,
-    tol,
-    max_iterations,
-    guess,
-    tf,
-    codes,
-    values,
-    evaluations,
-    kmax,
-):
-    """t_f of every lane by the scalar kernel's secant, the lanes a pass at a time."""
-    lanes = cases.shape[0]
-    nodes = np.empty(kmax)
-    x0 = np.empty(lanes)
-    _first_guesses(cases, opt, tab, steps, nodes, x0)
-    for lane in range(lanes):
+def _lane_starts(cases, opt, tab, steps, guess, nodes, tabs, out):
+    """Each lane's first t_f: its guess where it has one, else the first guess. [s]"""
+    _first_guesses(cases, opt, tab, steps, nodes, tabs, out)
+    for lane in range(cases.shape[0]):
         if math.isfinite(guess[lane]) and guess[lane] > 0:
-            x0[lane] = guess[lane]
-    y = np.empty((3, lanes))
-    stalled = np.empty(lanes)
+            out[lane] = guess[lane]
+
+
+@njit(cache=True, error_model="numpy")
+def _first_residuals(x0, cases, opt, segs):
+    """Every lane's residual at x0 and whether its load stops before filling."""
+    lanes = cases.shape[0]
     r0 = np.empty(lanes)
     hopeless = np.zeros(lanes, dtype=np.bool_)
     active = np.ones(lanes, dtype=np.bool_)
-    _residuals(x0, active, cases, opt, segs, stalled, y, r0, hopeless)
+    _residuals(
+        x0, active, cases, opt, segs, np.empty(lanes), np.empty((3, lanes)), r0, hopeless
+    )
+    return r0, hopeless
+
+
+@njit(cache=True, error_model="numpy")
+def _lane_secant(
+    x0, r0, hopeless, x1, cases, opt, segs, tol, max_iterations, tf, codes, values,
+    evaluations, slope,
+):  # fmt: skip
+    """Every lane's safeguarded secant iteration from (x0, r0), a pass at a time.
+
+    ``hopeless``: the lanes whose load stops before filling at x0; ``x1`` the second
+    points (NaN: the model's). Writes each lane's t_f (or its failure code and
+    value), its evaluations and its last secant slope.
+    """
+    lanes = cases.shape[0]
+    y = np.empty((3, lanes))
+    stalled = np.empty(lanes)
+    active = np.ones(lanes, dtype=np.bool_)
     xa = x0.copy()
     ra = r0.copy()
     xb = np.empty(lanes)
@@ -163,7 +171,8 @@ def _block_filling_times(
             active[lane] = False
             tf[lane], codes[lane], values[lane] = math.nan, 1, x0[lane]
             continue
-        xb[lane], lo[lane], hi[lane] = second_point(x0[lane], r0[lane], cases[lane], opt)
+        model, lo[lane], hi[lane] = second_point(x0[lane], r0[lane], cases[lane], opt)
+        xb[lane] = x1[lane] if x1[lane] == x1[lane] else model
     rb = np.empty(lanes)
     for _ in range(max_iterations):
         if not active.any():
@@ -184,6 +193,7 @@ def _block_filling_times(
             if converged:
                 active[lane] = False
                 tf[lane] = t
+                slope[lane] = (r - ra[lane]) / (b - xa[lane])
             else:
                 xa[lane], ra[lane], xb[lane] = b, r, xn
     for lane in range(lanes):
@@ -192,11 +202,109 @@ def _block_filling_times(
 
 
 @njit(cache=True, error_model="numpy")
+def _block_filling_times(
+    cases,
+    opt,
+    segs,
+    search_segs,
+    tab,
+    steps,
+    search,
+    tol,
+    max_iterations,
+    guess,
+    tf,
+    codes,
+    values,
+    evaluations,
+    search_evaluations,
+    nodes,
+    tabs,
+):
+    """t_f of every lane by the scalar kernel's iteration, the lanes a pass at a time.
+
+    With ``0 < search < steps`` a search at ``search`` steps an interval
+    (``search_segs``) comes first, as :func:`~parashock.forward.kernel.filling_time`'s.
+    ``nodes`` (K,) and ``tabs`` (3, 2K, lanes) are scratch for the first guesses.
+    """
+    lanes = cases.shape[0]
+    searched = np.full(lanes, math.nan)
+    slope = np.full(lanes, math.nan)
+    x0 = np.empty(lanes)
+    if 0 < search < steps:
+        _lane_starts(cases, opt, tab, search, guess, nodes, tabs, x0)
+        found = np.full(lanes, math.nan)
+        found_codes = np.zeros(lanes, dtype=np.int64)
+        found_values = np.full(lanes, math.nan)
+        r0, hopeless = _first_residuals(x0, cases, opt, search_segs)
+        _lane_secant(
+            x0,
+            r0,
+            hopeless,
+            np.full(lanes, math.nan),
+            cases,
+            opt,
+            search_segs,
+            max(tol, SEARCH_TOLERANCE),
+            max_iterations,
+            found,
+            found_codes,
+            found_values,
+            search_evaluations,
+            slope,
+        )
+        for lane in range(lanes):
+            if found_codes[lane] == 0:
+                searched[lane] = found[lane]
+    ok = np.zeros(lanes, dtype=np.bool_)
+    for lane in range(lanes):
+        s = slope[lane]
+        ok[lane] = math.isfinite(searched[lane]) and math.isfinite(s) and s != 0
+    if not ok.all():
+        _lane_starts(cases, opt, tab, steps, guess, nodes, tabs, x0)
+    for lane in range(lanes):
+        if ok[lane]:
+            x0[lane] = searched[lane]
+    # the fine iteration's second points: a Newton step on the search's slope
+    r0, hopeless = _first_residuals(x0, cases, opt, segs)
+    x1 = np.full(lanes, math.nan)
+    for lane in range(lanes):
+        if ok[lane] and not hopeless[lane]:
+            x1[lane] = newton_point(x0[lane], r0[lane], slope[lane])
+    _lane_secant(
+        x0, r0, hopeless, x1, cases, opt, segs, tol, max_iterations, tf, codes,
+        values, evaluations, np.empty(lanes),
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _residual_segments(cases, opt, tab, steps, n0, n1, tabs0, tabs1, m0, m1):
+    """The nodes, tables and known terms of a block's two filling segments.
+
+    Written into the workspace's ``n0``, ``n1`` (K,), ``tabs0``, ``tabs1`` (3, 2K,
+    LANES) and ``m0``, ``m1`` (4, 2K, LANES; known canopies only). Returns the
+    ``segs`` of :func:`_residuals`: ``(nodes_0, count_0, terms_0, tabs_0, nodes_1,
+    ..., 0, T_0, T_0, 1)``.
+    """
+    grid, area, rate, inflow = tab
+    t0 = opt[6]
+    c0 = knot_nodes(0.0, t0, grid, steps, n0)
+    c1 = knot_nodes(t0, 1.0, grid, steps, n1)
+    lane_tables(n0, c0, cases, grid, area, rate, inflow, tabs0)
+    lane_tables(n1, c1, cases, grid, area, rate, inflow, tabs1)
+    if opt[0] < 0.5:
+        known_lane_terms(_KINDS[INITIAL], n0, c0, tabs0, cases, opt, m0)
+        known_lane_terms(_KINDS[INFLATION], n1, c1, tabs1, cases, opt, m1)
+    return (n0, c0, m0, tabs0, n1, c1, m1, tabs1, 0.0, t0, t0, 1.0)
+
+
+@njit(cache=True, error_model="numpy")
 def _solve_block(
     cases,
     opt,
     tab,
     steps,
+    search,
     h,
     tol,
     max_iterations,
@@ -208,47 +316,50 @@ def _solve_block(
     codes,
     values,
     evaluations,
+    search_evaluations,
+    space,
 ):
-    """One block of cases that share their nodes, in lanes."""
+    """One block of cases that share their nodes, in lanes.
+
+    ``space`` is the workspace of :func:`new_workspace` (one a thread, reused by its
+    blocks: a block allocates no large array of its own).
+    """
     lanes = cases.shape[0]
     grid, area, rate, inflow = tab
     t0 = opt[6]
     continuity = opt[0] > 0.5
-    n0 = np.empty(kmax)
-    n1 = np.empty(kmax)
-    n2 = np.empty(kmax)
-    c0 = knot_nodes(0.0, t0, grid, steps, n0)
-    c1 = knot_nodes(t0, 1.0, grid, steps, n1)
+    ns, ts, ms, store, work = space
+    segs = _residual_segments(
+        cases, opt, tab, steps, ns[0], ns[1], ts[0], ts[1], ms[0], ms[1]
+    )
+    n0, c0, m0, tabs0, n1, c1, m1, tabs1 = segs[:8]
+    n2 = ns[2]
     if opt[8] > 1.0:
         c2 = open_nodes(1.0, opt[8], h, False, 0, n2)
     else:
         c2 = knot_nodes(1.0, opt[8], grid, steps, n2)
-    tabs0 = np.empty((3, 2 * c0 - 1, lanes))
-    tabs1 = np.empty((3, 2 * c1 - 1, lanes))
-    tabs2 = np.empty((3, 2 * c2 - 1, lanes))
-    lane_tables(n0, c0, cases, grid, area, rate, inflow, tabs0)
-    lane_tables(n1, c1, cases, grid, area, rate, inflow, tabs1)
-    size = 0 if continuity else 1
-    m0 = np.empty((4, size * (2 * c0 - 1), lanes))
-    m1 = np.empty((4, size * (2 * c1 - 1), lanes))
-    m2 = np.empty((4, 2 * c2 - 1, lanes))
-    if not continuity:
-        known_lane_terms(_KINDS[INITIAL], n0, c0, tabs0, cases, opt, m0)
-        known_lane_terms(_KINDS[INFLATION], n1, c1, tabs1, cases, opt, m1)
+    tabs2 = ts[2]
+    m2 = ms[2]
     known_lane_terms(_KINDS[OPEN], n2, c2, tabs2, cases, opt, m2)
-    segs = (n0, c0, m0, tabs0, n1, c1, m1, tabs1, 0.0, t0, t0, 1.0)
     tf = imposed.copy()
     solving = False
     for lane in range(lanes):
         if tf[lane] != tf[lane]:
             solving = True
     if solving:
+        search_segs = segs
+        if 0 < search < steps:
+            search_segs = _residual_segments(
+                cases, opt, tab, search, ns[3], ns[4], ts[3], ts[4], ms[3], ms[4]
+            )
         _block_filling_times(
             cases,
             opt,
             segs,
+            search_segs,
             tab,
             steps,
+            search,
             tol,
             max_iterations,
             guess,
@@ -256,7 +367,9 @@ def _solve_block(
             codes,
             values,
             evaluations,
-            kmax,
+            search_evaluations,
+            ns[5],
+            ts[5],
         )
     # the final pass: every lane together (a failed lane's result is not used)
     run = np.empty(lanes)
@@ -273,8 +386,6 @@ def _solve_block(
         (INFLATION, n1, c1, m1, tabs1),
         (OPEN, n2, c2, m2, tabs2),
     )
-    store = np.empty((4, kmax, lanes))
-    work = np.empty((8, kmax, lanes))
     states = np.empty((3, kmax))
     own = np.empty((8, kmax))
     accs = np.empty((lanes, 8))
@@ -366,6 +477,7 @@ def solve_cases(
     rate,
     inflow,
     steps,
+    search,
     h,
     tol,
     max_iterations,
@@ -381,70 +493,125 @@ def solve_cases(
     codes,
     values,
     evaluations,
+    search_evaluations,
+    threads,
 ):
     """Solve every case of a chunk: its filling time (or the imposed one), its run.
 
     Parameters are the packed tables of :mod:`parashock.forward.compiled`; the
     results are written into ``summary`` (n, 10), ``hist`` (n, 8, W) (W = 0: none),
-    ``codes``, ``values`` and ``evaluations`` (n,).
+    ``codes``, ``values``, ``evaluations`` and ``search_evaluations`` (n,).
+    ``threads``: the threads the blocks are dealt to (numba's, from outside: the
+    call that reads them is not cacheable).
     """
     tab = (grid, area, rate, inflow)
     n = cases.shape[0]
     blocks = (n + LANES - 1) // LANES
-    for b in prange(blocks):
-        lo = b * LANES
-        hi = min(lo + LANES, n)
-        block = cases[lo:hi]
-        if shares_nodes(block, opt, windowed):
-            _solve_block(
-                block,
-                opt,
-                tab,
-                steps,
-                h,
-                tol,
-                max_iterations,
-                imposed[lo:hi],
-                guess[lo:hi],
-                kmax,
-                summary[lo:hi],
-                hist[lo:hi],
-                codes[lo:hi],
-                values[lo:hi],
-                evaluations[lo:hi],
-            )
-            continue
-        for i in range(lo, hi):
-            case = cases[i]
-            nodes = np.empty(kmax)
-            scratch = np.empty((3, 0))
-            tf = imposed[i]
-            if tf != tf:
-                tf, code, value, count = filling_time(
-                    case, opt, tab, steps, tol, max_iterations, guess[i], nodes, scratch
+    # the blocks are dealt to as many slots as threads, each with its workspace
+    slots = max(min(threads, blocks), 0)
+    in_lanes = shares_nodes(cases, opt, windowed)
+    spaces = new_workspace(slots, kmax if in_lanes else 0)
+    for slot in prange(slots):
+        space = (
+            spaces[0][slot],
+            spaces[1][slot],
+            spaces[2][slot],
+            spaces[3][slot],
+            spaces[4][slot],
+        )
+        for b in range(slot, blocks, slots):
+            lo = b * LANES
+            hi = min(lo + LANES, n)
+            if in_lanes:
+                _solve_block(
+                    cases[lo:hi],
+                    opt,
+                    tab,
+                    steps,
+                    search,
+                    h,
+                    tol,
+                    max_iterations,
+                    imposed[lo:hi],
+                    guess[lo:hi],
+                    kmax,
+                    summary[lo:hi],
+                    hist[lo:hi],
+                    codes[lo:hi],
+                    values[lo:hi],
+                    evaluations[lo:hi],
+                    search_evaluations[lo:hi],
+                    space,
                 )
-                evaluations[i] = count
-                if code != 0:
-                    codes[i] = code
-                    values[i] = value
-                    continue
-            stop = opt[8]
-            if windowed and math.isfinite(duration[i]):
-                stop = first + duration[i] / tf
-            code, value = final_run(
-                tf,
-                case,
-                opt,
-                tab,
-                steps,
-                h,
-                windowed,
-                first,
-                stop,
-                summary[i],
-                hist[i],
-                kmax,
-                max_steps,
-            )
-            codes[i] = code
-            values[i] = value
+            else:
+                _solve_scalar(
+                    cases, opt, tab, steps, search, h, tol, max_iterations, imposed,
+                    guess, windowed, first, duration, kmax, max_steps, summary, hist,
+                    codes, values, evaluations, search_evaluations, lo, hi,
+                )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def new_workspace(slots, kmax):
+    """Scratch for the blocks of ``slots`` threads, K = ``kmax`` nodes a segment.
+
+    Per slot: nodes (6, K) and lane tables (6, 3, 2K, LANES) of the filling
+    segments at the run's steps, the open canopy's, the search's, and the first
+    guesses'; known terms (5, 4, 2K, LANES); node states (4, K, LANES) and dynamics
+    (8, K, LANES). Reused by every block of its slot, so that blocks allocate no
+    large array: one allocated and freed a block returns its pages to the system
+    each time, and touching them again (page faults, zeroing) cost a third of a
+    prescribed-area solve.
+    """
+    return (
+        np.empty((slots, 6, kmax)),
+        np.empty((slots, 6, 3, 2 * kmax, LANES)),
+        np.empty((slots, 5, 4, 2 * kmax, LANES)),
+        np.empty((slots, 4, kmax, LANES)),
+        np.empty((slots, 8, kmax, LANES)),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_scalar(
+    cases, opt, tab, steps, search, h, tol, max_iterations, imposed, guess, windowed,
+    first, duration, kmax, max_steps, summary, hist, codes, values, evaluations,
+    search_evaluations, lo, hi,
+):  # fmt: skip
+    """The cases lo to hi of a chunk, one at a time (the scalar kernel)."""
+    for i in range(lo, hi):
+        case = cases[i]
+        nodes = np.empty(kmax)
+        scratch = np.empty((3, 0))
+        tf = imposed[i]
+        if tf != tf:
+            tf, code, value, count, searches = filling_time(
+                case, opt, tab, steps, search, tol, max_iterations, guess[i],
+                nodes, scratch,
+            )  # fmt: skip
+            evaluations[i] = count
+            search_evaluations[i] = searches
+            if code != 0:
+                codes[i] = code
+                values[i] = value
+                continue
+        stop = opt[8]
+        if windowed and math.isfinite(duration[i]):
+            stop = first + duration[i] / tf
+        code, value = final_run(
+            tf,
+            case,
+            opt,
+            tab,
+            steps,
+            h,
+            windowed,
+            first,
+            stop,
+            summary[i],
+            hist[i],
+            kmax,
+            max_steps,
+        )
+        codes[i] = code
+        values[i] = value

@@ -23,6 +23,7 @@ from parashock.forward.kernel import (
     open_nodes,
 )
 from parashock.forward.kernel_terms import INFLATION, INITIAL, OPEN, dynamics
+from parashock.forward.peaks import BATCH_PEAK_ITERATIONS
 
 __all__ = [
     "final_run",
@@ -88,7 +89,7 @@ def _segment_peak(kind, nodes, count, states, slopes, forces, tf, case, opt, tab
         fd = _hermite_force(
             kind, d, k - 1 if d < mid else k, nodes, states, slopes, tf, case, opt, tab
         )
-        for _ in range(64):
+        for _ in range(BATCH_PEAK_ITERATIONS):
             left = fc > fd
             if left:
                 b = d

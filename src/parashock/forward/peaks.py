@@ -13,9 +13,20 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["maximize", "segment_peaks"]
+__all__ = ["maximize", "segment_peaks", "BATCH_PEAK_ITERATIONS"]
 
 _INV_PHI = (np.sqrt(5.0) - 1.0) / 2.0
+
+BATCH_PEAK_ITERATIONS = 32
+"""Golden-section reductions of the batch solver's peak search (its kernel's too).
+
+They shrink the two node intervals around the largest node by 0.618^32 ~ 2e-7: to
+1.1e-9 in T at the default 0.0025 steps (2.1e-9 at the fits' 0.005). Round-off in
+the force alone sets a smooth maximum's location no closer than ~ sqrt(2 eps F /
+F''), some 5e-9 in T for a peak 0.1 wide, so further reductions move the peak time
+by round-off, not towards the maximum; the force there is exact to ~ F'' dT^2, far
+below round-off. The reference solver, whose steps may be 20 times longer, keeps 64.
+[-]"""
 
 
 def maximize(
@@ -65,6 +76,7 @@ def segment_peaks(
     nodes: Sequence[np.ndarray],
     forces: Sequence[np.ndarray],
     force_at: Sequence[Callable[[np.ndarray, np.ndarray], np.ndarray]],
+    iterations: int = 64,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The force peak over several segments, refined between nodes.
 
@@ -79,6 +91,9 @@ def segment_peaks(
         Per segment, ``force_at(T, k, cases)``: the force of the cases ``cases``
         (integer indices) at times ``T`` lying in their node interval
         ``[k, k+1]`` of that segment.
+    iterations : int, optional
+        Golden-section reductions of the search around the largest node
+        (:func:`maximize`; the batch solver's: :data:`BATCH_PEAK_ITERATIONS`).
 
     Returns
     -------
@@ -113,7 +128,7 @@ def segment_peaks(
                 interval = np.where(T < mid, kk - 1, kk)
                 return evaluate(T, interval, idx)
 
-            t_ref, f_ref = maximize(f, lo, hi)
+            t_ref, f_ref = maximize(f, lo, hi, iterations)
             better = f_ref >= f_peak[idx]
             t_peak[idx] = np.where(better, t_ref, t_peak[idx])
             f_peak[idx] = np.where(better, f_ref, f_peak[idx])

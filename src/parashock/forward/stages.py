@@ -122,12 +122,13 @@ def stage_row(values, p):
 class ChunkStages:
     """A chunk of cases solved together: its constants and the terms of its stages."""
 
-    def __init__(self, stack, pair, cases: Cases, steps: int):
+    def __init__(self, stack, pair, cases: Cases, steps: int, search_steps: int = 0):
         self.stack = stack
         self.pair = pair
         self.cases = cases
         self.options = cases.options
         self.steps = steps
+        self.search_steps = search_steps
         self.continuity = self.options.mode == "continuity"
         self.dp_max = cases.geometry.max_projected_diameter
         h_knot = float(np.min(np.diff(stack.grid)))
