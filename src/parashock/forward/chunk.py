@@ -124,7 +124,7 @@ class Chunk(FillingTimeChunk):
             # a segment a case does not reach: below every force, and finite
             force[empty, :] = _NO_FORCE
         t_peak, f_max = segment_peaks(
-            node_list, force_list, evaluators, BATCH_PEAK_ITERATIONS
+            node_list, force_list, evaluators, BATCH_PEAK_ITERATIONS, parabola=True
         )
         for k in np.flatnonzero(~np.isfinite(f_max)):
             failures.setdefault(int(k), "the force history is not finite")

@@ -58,26 +58,31 @@ def lane_tables(nodes, count, cases, grid, area, rate, inflow, out):
     """(a, da/dT, phi) of each lane's pair at the RK4 stage times, into ``out``.
 
     ``out`` is (3, stages, lanes); stage 2j is node j, stage 2j + 1 the midpoint of
-    nodes j and j + 1. A pair is evaluated once a block, for its first lane.
+    nodes j and j + 1. A pair is evaluated once a stage, for its first lane; the
+    other lanes of the pair copy it.
     """
     lanes = cases.shape[0]
+    source = np.empty(lanes, dtype=np.int64)
     for lane in range(lanes):
         pair = int(cases[lane, _PAIR])
-        source = -1
+        source[lane] = lane
         for other in range(lane):
             if int(cases[other, _PAIR]) == pair:
-                source = other
+                source[lane] = other
                 break
-        for p in range(2 * count - 1):
-            if source >= 0:
-                out[0, p, lane] = out[0, p, source]
-                out[1, p, lane] = out[1, p, source]
-                out[2, p, lane] = out[2, p, source]
+    for p in range(2 * count - 1):
+        j = p // 2
+        T = nodes[j] if p % 2 == 0 else 0.5 * (nodes[j] + nodes[j + 1])
+        i = interval(grid, T)
+        dx = T - grid[i]
+        for lane in range(lanes):
+            first = source[lane]
+            if first < lane:
+                out[0, p, lane] = out[0, p, first]
+                out[1, p, lane] = out[1, p, first]
+                out[2, p, lane] = out[2, p, first]
                 continue
-            j = p // 2
-            T = nodes[j] if p % 2 == 0 else 0.5 * (nodes[j] + nodes[j + 1])
-            i = interval(grid, T)
-            dx = T - grid[i]
+            pair = int(cases[lane, _PAIR])
             out[0, p, lane] = cubic(area, pair, i, dx)
             out[1, p, lane] = quadratic(rate, pair, i, dx)
             out[2, p, lane] = cubic(inflow, pair, i, dx)
@@ -95,6 +100,21 @@ def known_lane_terms(kind, nodes, count, tabs, cases, opt, out):
     lanes = cases.shape[0]
     inflating = kind != INITIAL
     is_open = kind == OPEN
+    if is_open:
+        # the open canopy's terms do not change with T: computed once a lane
+        for lane in range(lanes):
+            case = cases[lane]
+            m_i, m_a, dm = masses(1.0, 0.0, 1.0, case, opt, True, True)
+            weight, drag, inertia = motion(1.0, m_i, m_a, dm, 1.0, case, opt, True)
+            out[0, 0, lane] = weight
+            out[1, 0, lane] = drag
+            out[2, 0, lane] = inertia
+            out[3, 0, lane] = 0.0
+        for p in range(1, 2 * count - 1):
+            for k in range(4):
+                for lane in range(lanes):
+                    out[k, p, lane] = out[k, 0, lane]
+        return
     for p in range(2 * count - 1):
         j = p // 2
         T = nodes[j] if p % 2 == 0 else 0.5 * (nodes[j] + nodes[j + 1])

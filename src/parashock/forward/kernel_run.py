@@ -60,6 +60,19 @@ def _hermite_force(kind, T, k, nodes, states, slopes, tf, case, opt, tab):
     return dynamics(kind, T, y0, y1, y2, tf, case, opt, grid, area, rate, inflow)[3]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _parabola_vertex(a, c, d, b, fa, fc, fd, fb):
+    """:func:`parashock.forward.peaks.parabola_step`'s vertex, for one case."""
+    left = fc > fd
+    x1, x2, x3 = (a, c, d) if left else (c, d, b)
+    f1, f2, f3 = (fa, fc, fd) if left else (fc, fd, fb)
+    p = (x2 - x1) ** 2 * (f2 - f3) - (x2 - x3) ** 2 * (f2 - f1)
+    q = (x2 - x1) * (f2 - f3) - (x2 - x3) * (f2 - f1)
+    vertex = x2 - 0.5 * p / q
+    inside = math.isfinite(vertex) and x1 < vertex < x3
+    return vertex if inside else 0.5 * (a + b)
+
+
 @njit(cache=True, error_model="numpy")
 def _segment_peak(kind, nodes, count, states, slopes, forces, tf, case, opt, tab):
     """(T at the peak, F_max, all forces finite) of one segment."""
@@ -81,6 +94,8 @@ def _segment_peak(kind, nodes, count, states, slopes, forces, tf, case, opt, tab
         mid = nodes[k]
         a = nodes[k - 1]
         b = nodes[k + 1]
+        fa = math.nan  # the ends' values, once they are former points
+        fb = math.nan
         c = b - _INV_PHI * (b - a)
         d = a + _INV_PHI * (b - a)
         fc = _hermite_force(
@@ -92,9 +107,11 @@ def _segment_peak(kind, nodes, count, states, slopes, forces, tf, case, opt, tab
         for _ in range(BATCH_PEAK_ITERATIONS):
             left = fc > fd
             if left:
+                fb = fd
                 b = d
                 x = b - _INV_PHI * (b - a)
             else:
+                fa = fc
                 a = c
                 x = a + _INV_PHI * (b - a)
             fx = _hermite_force(
@@ -104,10 +121,14 @@ def _segment_peak(kind, nodes, count, states, slopes, forces, tf, case, opt, tab
                 c, d, fc, fd = x, c, fx, fc
             else:
                 c, d, fc, fd = d, x, fd, fx
-        x = 0.5 * (a + b)
+        x = _parabola_vertex(a, c, d, b, fa, fc, fd, fb)
         fx = _hermite_force(
             kind, x, k - 1 if x < mid else k, nodes, states, slopes, tf, case, opt, tab
         )
+        best = c if fc > fd else d
+        f_best = fc if fc > fd else fd
+        if not fx >= f_best:
+            x, fx = best, f_best
         if fx >= f_peak:
             t_peak = x
             f_peak = fx
