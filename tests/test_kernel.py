@@ -115,8 +115,9 @@ def _assert_same_histories(a, b):
         if i in b.failures:
             continue
         ha, hb = a.history_arrays(i), b.history_arrays(i)
-        # the same nodes (the numpy path's padding rows dropped), the same values
-        np.testing.assert_allclose(ha["T"], hb["T"], rtol=0, atol=1e-15)
+        # the same nodes (the numpy path's padding rows dropped), the same values; a
+        # window's nodes end at start + duration / t_f, so they follow t_f's round-off
+        np.testing.assert_allclose(ha["T"], hb["T"], rtol=1e-13, atol=1e-15)
         scale = np.max(np.abs(hb["force"]))
         for key in (
             "velocity",

@@ -306,8 +306,8 @@ def _continuity_stage(inflating, T, phi, scale, cases, opt, params, u, w, fill, 
         )
         a, da, dfill = continuity_area(fl, phi[lane], v, t, case, opt)
         m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
-        g, kd, km = motion(a, m_i, m_a, dm, t, case, opt, inflating)
-        k = t * kd * v + t * km
+        g, kd, km = motion(a, m_i, m_a, dm, 1.0, case, opt, inflating)  # km: T-rate
+        k = t * kd * v + km
         du[lane] = t * g * along_u[lane] - k * ul
         dw[lane] = t * g * along_w[lane] - k * wl
         df[lane] = dfill

@@ -154,10 +154,11 @@ def inflow_terms(dp, case, opt):
     k_a = opt[_KA]
     k_v = opt[_KV]
     s = ls + d0 / 2 - k_a * dp
-    d = ls * dp / s
+    inverse = 1.0 / s  # one division for d and its slope
+    d = ls * dp * inverse
     h_outer = height(s * s - dp * dp / 4, s)
     h_inner = height(ls * ls - d * d / 4, ls)
-    dd = ls * (ls + d0 / 2) / (s * s)
+    dd = ls * (ls + d0 / 2) * (inverse * inverse)
     dh_outer = (-k_a * s - dp / 4) / h_outer
     dh_outer = dh_outer if h_outer > 0 else -math.inf
     dh_inner = (-d / 4) * dd / h_inner
@@ -231,9 +232,10 @@ def motion(a, m_i, m_a, dm, tf, case, opt, inflating):
     initial_area = opt[_INITAREA]
     initial = (not inflating) & (initial_area == initial_area)
     drag_area = initial_area if initial else drag_area
-    weight = case[_MSYS] * case[_G] / m_total
-    drag = 0.5 * case[_RHO] * (case[_CDSL] + drag_area) / m_total
-    return weight, drag, dm / tf / m_total
+    inverse = 1.0 / m_total
+    weight = case[_MSYS] * case[_G] * inverse
+    drag = 0.5 * case[_RHO] * (case[_CDSL] + drag_area) * inverse
+    return weight, drag, dm * inverse / tf
 
 
 @njit(cache=True, error_model="numpy")
@@ -273,7 +275,9 @@ def continuity_area(fill, phi, v, tf, case, opt):
     dp = dp_max if fill > dp_max else fill
     inlet, dvolume = inflow_terms(dp, case, opt)
     rate = inlet * phi * v / dvolume
-    return (dp / dp_max) ** 2, 2 * dp / dp_max**2 * rate * tf, rate * tf
+    inverse = 1.0 / dp_max
+    ratio = dp * inverse
+    return ratio * ratio, 2 * ratio * inverse * rate * tf, rate * tf
 
 
 @njit(cache=True, error_model="numpy")
