@@ -103,13 +103,26 @@ def _functions(x, grid):
     its first parameter as well (:func:`_log_phi`), and a(0) up to
     :data:`OPEN_START_AREA`; the first stage's a(0) is at most 0.5.
     """
+    return _functions_many([x], grid)[0]
+
+
+def _functions_many(xs, grid):
+    """:func:`_functions` of many parameter vectors, their ln phi in one PCHIP.
+
+    (The interpolant works column by column: each pair is the one it would be on
+    its own; the one construction saves most of the time of many.)
+    """
     nodes = np.linspace(0.0, 1.0, JOINT_NODES)
-    open_start = x.size == JOINT_NODES + 2
-    phi = np.exp(PchipInterpolator(nodes, _log_phi(x))(grid))
-    a0 = float(np.exp(x[-2]))
-    a0 = min(a0, OPEN_START_AREA if open_start else 0.5)
-    area = a0 + (1 - a0) * grid**2  # continuity mode takes a(0) only
-    return InputFunctions(grid, area, phi)
+    log_phi = np.column_stack([_log_phi(x) for x in xs])
+    phis = np.exp(PchipInterpolator(nodes, log_phi, axis=0)(grid))
+    out = []
+    for k, x in enumerate(xs):
+        open_start = x.size == JOINT_NODES + 2
+        a0 = float(np.exp(x[-2]))
+        a0 = min(a0, OPEN_START_AREA if open_start else 0.5)
+        area = a0 + (1 - a0) * grid**2  # continuity mode takes a(0) only
+        out.append(InputFunctions(grid, area, phis[:, k]))
+    return out
 
 
 class _Problem:
@@ -152,13 +165,12 @@ class _Problem:
         self.upper[-2] = np.log(OPEN_START_AREA if open_start else 0.5)
         self.x0 = np.clip(self.x0, self.lower, self.upper)
 
-    def case(self, x):
-        """The forward case of the parameters ``x``: functions and conditions."""
+    def conditions(self, x):
+        """The forward case's conditions at the parameters ``x`` (its C_Dp scaled)."""
         c = self.c
-        conditions = c.replace(
+        return c.replace(
             filling_time=None, drag_coefficient=c.drag_coefficient * np.exp(x[-1])
         )
-        return _functions(x, MODEL_GRID), conditions
 
     def residuals(self, h, x):
         """Scaled residuals of the history ``h`` of the parameters ``x``."""
@@ -218,18 +230,17 @@ def _solve_all(problems, options):
         active = [k for k, st in enumerate(state) if not st["done"]]
         if not active:
             break
-        functions, conditions, owners, guesses = [], [], [], []
+        conditions, owners, guesses = [], [], []
         for k in active:
             # t_f of the last accepted point starts the filling-time iteration
             runs = state[k].get("runs")
             guess = np.nan if not runs or runs[0] is None else runs[0][1]
             for j in range(p + 1):
                 x = candidates[k] if j == 0 else candidates[k] + steps[j - 1]
-                f, c = problems[k].case(x)
-                functions.append(f)
-                conditions.append(c)
+                conditions.append(problems[k].conditions(x))
                 owners.append((k, j, x))
                 guesses.append(guess)
+        functions = _functions_many([x for _, _, x in owners], MODEL_GRID)
         batch = solve_batch(
             functions,
             conditions,
