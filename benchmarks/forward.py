@@ -21,7 +21,10 @@ batch solver. A random sample of them is solved case by case, in the same proces
 The batch solver runs on its compiled kernel (the default engine) and, on the same
 cases in the same process, on the numpy path it is tested against (``--engine numpy``
 of the command line): the speed-up line is the ratio of the two, and their largest
-difference is printed. Both run on one core (``--threads``: the kernel's threads).
+difference is printed. A fifth of the cases also runs on the numpy path with the
+one-phase filling-time iteration (``search_steps=0``), the batch solver's path
+before its kernel and its two-phase iteration: the ratio to it is the speed-up of
+both. Both run on one core (``--threads``: the kernel's threads).
 
 Prints cases per second of each, the ratios, and the agreements.
 
@@ -114,6 +117,27 @@ def main(argv=None) -> None:
         pair, all_cases, options, histories=False, errors="report", engine="numpy"
     )
     numpy_rate = args.cases / (time.perf_counter() - start)
+    # the numpy path with the one-phase filling-time iteration (search_steps=0): the
+    # batch solver's path before the compiled kernel and the search (its peak search
+    # apart), on a share of the cases (it is the slow one)
+    share = all_cases[: max(1, args.cases // 5)]
+    start = time.perf_counter()
+    one_phase = solve_batch(
+        pair, share, options, histories=False, errors="report", engine="numpy",
+        search_steps=0,
+    )  # fmt: skip
+    one_phase_rate = len(share) / (time.perf_counter() - start)
+    both = np.isfinite(one_phase.filling_time) & np.isfinite(
+        batch.filling_time[: len(share)]
+    )
+    phases_differ = np.max(
+        np.abs(one_phase.filling_time[both] / batch.filling_time[: len(share)][both] - 1)
+    )
+    passes = (
+        batch.info["filling_time_evaluations"].mean(),
+        batch.info["filling_time_search_evaluations"].mean(),
+        one_phase.info["filling_time_evaluations"].mean(),
+    )
     ok = np.isfinite(numpy_batch.max_force)
     engines_differ = max(
         np.max(np.abs(batch.max_force[ok] / numpy_batch.max_force[ok] - 1)),
@@ -173,6 +197,15 @@ def main(argv=None) -> None:
         f"{batch_rate / numpy_rate:.1f}x; largest difference (F_max, t_f, peak time of "
         f"t_f) {engines_differ:.1e}, failures the same: "
         f"{batch.failures == numpy_batch.failures}"
+    )
+    print(
+        f"numpy path, one phase    {one_phase_rate:,.0f} cases/s ({len(share)} cases, "
+        f"search_steps=0); speed-up of the kernel {batch_rate / one_phase_rate:.1f}x; "
+        f"t_f within {phases_differ:.1e} of the two-phase iteration's"
+    )
+    print(
+        f"filling-time passes      {passes[0]:.2f} fine + {passes[1]:.2f} search at one "
+        f"step an interval a case (one phase: {passes[2]:.2f} fine)"
     )
     print(
         f"reference solver loop    rtol 1e-12: {reference_rate:,.2f} cases/s (numpy "

@@ -21,6 +21,7 @@ from parashock.exceptions import OptionsError
 from parashock.forward.batch import solve_batch, solve_pairs
 from parashock.forward.compiled import default_engine, resolve_engine, set_engine
 from parashock.forward.staged_batch import solve_staged_batch
+from parashock.functions import InputFunctions
 from parashock.options import ModelOptions
 
 FT, LBF, G = 0.3048, 4.4482216152605, 9.80665
@@ -293,6 +294,30 @@ def test_chunks_do_not_change_results(shipped, mode, rule):
     # and a case alone gives its result in the batch
     alone = solve_batch(shipped[mode], cases[33:34], options, engine="numba")
     assert alone.max_force[0] == whole.max_force[33]
+
+
+@pytest.mark.parametrize("mode", ["prescribed_area", "continuity"])
+def test_the_order_of_the_cases_does_not_change_results(shipped, mode):
+    """The kernel blocks like cases together (block_order): the cases given in
+    reverse, or with a second pair interleaved, give each case its result bit for
+    bit."""
+    cases = paper_cases(96, seed=5)
+    options = ModelOptions(mode=mode)
+    pair = shipped[mode]
+    ahead = solve_batch(pair, cases, options, engine="numba", errors="report")
+    back = solve_batch(pair, cases[::-1], options, engine="numba", errors="report")
+    other = InputFunctions(pair.T, pair.area_ratio, pair.inflow_ratio * 1.1)
+    mixed = solve_batch(
+        [pair if k % 2 else other for k in range(96)] + [pair] * 96,
+        cases + cases,
+        options,
+        engine="numba",
+        errors="report",
+    )
+    for key in ("max_force", "peak_time", "filling_time", "velocity_at_fill"):
+        np.testing.assert_array_equal(getattr(ahead, key), getattr(back, key)[::-1])
+        np.testing.assert_array_equal(getattr(ahead, key), getattr(mixed, key)[96:])
+    assert np.all(mixed.filling_time[:96:2] != ahead.filling_time[::2])
 
 
 def test_engine_choice(monkeypatch):
