@@ -26,10 +26,11 @@ one-phase filling-time iteration (``search_steps=0``), the batch solver's path
 before its kernel and its two-phase iteration: the ratio to it is the speed-up of
 both. Both run on one core (``--threads``: the kernel's threads).
 
-Prints cases per second of each, the ratios, and the agreements.
+Prints cases per second of each (the best of ``--repeat`` runs), the ratios, and
+the agreements.
 
     python benchmarks/forward.py [--cases 10000] [--sample 40] [--mode prescribed_area]
-                                 [--threads 1]
+                                 [--threads 1] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -98,6 +99,7 @@ def main(argv=None) -> None:
         "--mode", default="prescribed_area", choices=("prescribed_area", "continuity")
     )
     parser.add_argument("--threads", type=int, default=1, help="the kernel's threads")
+    parser.add_argument("--repeat", type=int, default=3, help="runs timed of each")
     args = parser.parse_args(argv)
     import numba
 
@@ -108,25 +110,29 @@ def main(argv=None) -> None:
     pair = functions(args.mode)
     options = ModelOptions(mode=args.mode)
     all_cases = cases(args.cases)
-    start = time.perf_counter()
-    batch = solve_batch(pair, all_cases, options, histories=False, errors="report")
-    batch_time = time.perf_counter() - start
+
+    def best(cases_, repeat=args.repeat, **kwargs):
+        """The result and the best time of ``repeat`` runs (the machine's other work
+        only ever adds to a run's time)."""
+        seconds = np.inf
+        for _ in range(repeat):
+            start = time.perf_counter()
+            result = solve_batch(
+                pair, cases_, options, histories=False, errors="report", **kwargs
+            )
+            seconds = min(seconds, time.perf_counter() - start)
+        return result, seconds
+
+    batch, batch_time = best(all_cases)
     batch_rate = args.cases / batch_time
-    start = time.perf_counter()
-    numpy_batch = solve_batch(
-        pair, all_cases, options, histories=False, errors="report", engine="numpy"
-    )
-    numpy_rate = args.cases / (time.perf_counter() - start)
+    numpy_batch, numpy_time = best(all_cases, engine="numpy")
+    numpy_rate = args.cases / numpy_time
     # the numpy path with the one-phase filling-time iteration (search_steps=0): the
     # batch solver's path before the compiled kernel and the search (its peak search
-    # apart), on a share of the cases (it is the slow one)
+    # apart), on a fifth of the cases (it is the slow one)
     share = all_cases[: max(1, args.cases // 5)]
-    start = time.perf_counter()
-    one_phase = solve_batch(
-        pair, share, options, histories=False, errors="report", engine="numpy",
-        search_steps=0,
-    )  # fmt: skip
-    one_phase_rate = len(share) / (time.perf_counter() - start)
+    one_phase, one_phase_time = best(share, engine="numpy", search_steps=0)
+    one_phase_rate = len(share) / one_phase_time
     both = np.isfinite(one_phase.filling_time) & np.isfinite(
         batch.filling_time[: len(share)]
     )

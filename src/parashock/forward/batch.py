@@ -18,6 +18,9 @@ continuity condition as the reference solver: ``prescribed_area``,
 t_f * integral S_in phi v dT = V(1) - V(0); ``continuity``, Dp(T = 1) = Dp_max, with
 the continuity rate held at its Dp_max value beyond it so that the condition is
 smooth in t_f (Dp grows strictly, so this is "Dp first reaches Dp_max at T = 1").
+It runs in two phases: a search at one RK4 step a table interval (``search_steps``),
+then the iteration at the full steps from the search's root
+(:meth:`~parashock.forward.fillingtime.FillingTimeChunk.solve_filling_time`).
 The force peak is refined between nodes on the cubic Hermite interpolant of the
 states (:mod:`parashock.forward.peaks`).
 
@@ -332,7 +335,7 @@ def solve_pairs(pairs, conditions, options=None, **kwargs) -> BatchResult:
 def compile_kernel() -> None:
     """Compile the kernel now (or load it from numba's cache): one small solve.
 
-    The kernel's first use compiles it (some 20-40 s on two cores) and caches it on
+    The kernel's first use compiles it (some 30-50 s on two cores) and caches it on
     disk (numba's cache, beside the package's modules); this does that ahead, as
     the test suite does once before its workers start and the benchmarks before
     their clocks.
