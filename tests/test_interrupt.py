@@ -23,6 +23,10 @@ pytestmark = [
 DATASET = REPO / "datasets" / "usaf-synthetic"
 
 
+def _default_interrupt():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _interrupt(arguments, folder, after):
     """Run ``python -m parashock ARGUMENTS``, SIGINT its process group ``after``
     seconds on; return (status, the lines on stderr)."""
@@ -32,6 +36,11 @@ def _interrupt(arguments, folder, after):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         start_new_session=True,  # its own group, as a terminal's foreground job
+        # and Ctrl-C's default action, as a terminal's foreground job has it: a
+        # process started with SIGINT ignored (as a test process may have it,
+        # after a Dask cluster's close) keeps it ignored, and Python then installs
+        # no KeyboardInterrupt
+        preexec_fn=_default_interrupt,
     )
     time.sleep(after)
     os.killpg(process.pid, signal.SIGINT)

@@ -79,16 +79,17 @@ class FillingTimeChunk(ChunkIntegrator):
         """t_f of every case: safeguarded secant iteration on the continuity condition.
 
         The iteration stops when the next secant step is below ``tol`` relative
-        (superlinear convergence: the step bounds the error of the point it leads
-        to) and takes that point. With ``search_steps`` below ``steps`` it runs in
-        two phases: a search at ``search_steps`` RK4 steps per table interval, to
-        :data:`SEARCH_TOLERANCE`, whose root lies within the coarse steps'
-        discretisation error of the fine one (2e-7 relative in ``prescribed_area``,
-        5e-6 in ``continuity`` over the paper's range at one step an interval),
-        then the fine iteration from the search's root, its first step the search's
-        last secant slope (a Newton step that leaves an error near the product of
-        the two): two fine passes instead of six to eight. A case whose search
-        fails starts the fine iteration afresh, as the one-phase iteration does.
+        (superlinear convergence: the step bounds the error of the point it leads to)
+        and the residual below :data:`ROOT_RESIDUAL`, and takes that point. With
+        ``search_steps`` below ``steps`` it runs in two phases: a search at
+        ``search_steps`` RK4 steps per table interval, to :data:`SEARCH_TOLERANCE`,
+        whose root lies within the coarse steps' discretisation error of the fine one
+        (2e-7 relative in ``prescribed_area``, 5e-6 in ``continuity`` over the paper's
+        range at one step an interval), then the fine iteration from the search's root,
+        its first step the search's last secant slope (a Newton step that leaves an
+        error near the product of the two): two fine passes instead of six to eight. A
+        case whose search fails starts the fine iteration afresh, as the one-phase
+        iteration does.
 
         Returns ``(t_f, failures, evaluations, search evaluations)``.
         """

@@ -1,15 +1,16 @@
 """The compiled kernel's driver: the cases of a chunk in blocks, the blocks on threads.
 
-A block of up to :data:`~parashock.forward.kernel_lanes.LANES` consecutive cases
-that share their nodes (one function pair, a fixed T_0, a plain run) is solved in
-lanes (:mod:`parashock.forward.kernel_lanes`): its filling-time iteration advances
-every unfinished case of the block a pass at a time, each case by the scalar
-kernel's safeguarded secant, and its final pass integrates the block together
-before each case's peak and history are taken on their own
-(:func:`~parashock.forward.kernel_run.finish_segment`). Any other block (a
-``transit`` T_0, mixed pairs, a windowed run) is solved case by case by the scalar
-kernel. Either way each case's arithmetic is its own, so its result does not depend
-on the block, the chunk or the threads.
+Under a fixed T_0 in a plain run the cases share their nodes (whatever their
+pairs), and a block of up to :data:`~parashock.forward.kernel_lanes.LANES`
+consecutive cases is solved in lanes (:mod:`parashock.forward.kernel_lanes`): its
+filling-time iteration advances every unfinished case of the block a pass at a
+time, each case by the scalar kernel's safeguarded secant, and its final pass
+integrates the block together before each case's peak and history are taken on
+their own (:func:`~parashock.forward.kernel_run.finish_segment`). A chunk with a
+``transit`` T_0 or a windowed run is solved case by case by the scalar kernel.
+Either way each case's arithmetic is its own, so its result does not depend on the
+block, the chunk or the threads. The blocks are dealt to one slot a thread, each
+with its workspace (:func:`new_workspace`).
 """
 
 from __future__ import annotations
@@ -328,7 +329,7 @@ def _solve_block(
     grid, area, rate, inflow = tab
     t0 = opt[6]
     continuity = opt[0] > 0.5
-    ns, ts, ms, store, work = space
+    ns, ts, ms, store, work, open_tabs, open_terms = space
     segs = _residual_segments(
         cases, opt, tab, steps, ns[0], ns[1], ts[0], ts[1], ms[0], ms[1]
     )
@@ -338,8 +339,8 @@ def _solve_block(
         c2 = open_nodes(1.0, opt[8], h, False, 0, n2)
     else:
         c2 = knot_nodes(1.0, opt[8], grid, steps, n2)
-    tabs2 = ts[2]
-    m2 = ms[2]
+    tabs2 = open_tabs
+    m2 = open_terms
     known_lane_terms(_KINDS[OPEN], n2, c2, tabs2, cases, opt, m2)
     tf = imposed.copy()
     solving = False
@@ -350,7 +351,7 @@ def _solve_block(
         search_segs = segs
         if 0 < search < steps:
             search_segs = _residual_segments(
-                cases, opt, tab, search, ns[3], ns[4], ts[3], ts[4], ms[3], ms[4]
+                cases, opt, tab, search, ns[3], ns[4], ts[2], ts[3], ms[2], ms[3]
             )
         _block_filling_times(
             cases,
@@ -369,7 +370,7 @@ def _solve_block(
             evaluations,
             search_evaluations,
             ns[5],
-            ts[5],
+            ts[4],
         )
     # the final pass: every lane together (a failed lane's result is not used)
     run = np.empty(lanes)
@@ -510,7 +511,8 @@ def solve_cases(
     # the blocks are dealt to as many slots as threads, each with its workspace
     slots = max(min(threads, blocks), 0)
     in_lanes = shares_nodes(cases, opt, windowed)
-    spaces = new_workspace(slots, kmax if in_lanes else 0)
+    knots = (grid.shape[0] + 1) * steps + 1  # most nodes of a segment up to T = 1
+    spaces = new_workspace(slots, knots if in_lanes else 0, kmax if in_lanes else 0)
     for slot in prange(slots):
         space = (
             spaces[0][slot],
@@ -518,6 +520,8 @@ def solve_cases(
             spaces[2][slot],
             spaces[3][slot],
             spaces[4][slot],
+            spaces[5][slot],
+            spaces[6][slot],
         )
         for b in range(slot, blocks, slots):
             lo = b * LANES
@@ -552,23 +556,27 @@ def solve_cases(
 
 
 @njit(cache=True, error_model="numpy")
-def new_workspace(slots, kmax):
-    """Scratch for the blocks of ``slots`` threads, K = ``kmax`` nodes a segment.
+def new_workspace(slots, knots, kmax):
+    """Scratch for the blocks of ``slots`` threads.
 
-    Per slot: nodes (6, K) and lane tables (6, 3, 2K, LANES) of the filling
-    segments at the run's steps, the open canopy's, the search's, and the first
-    guesses'; known terms (5, 4, 2K, LANES); node states (4, K, LANES) and dynamics
-    (8, K, LANES). Reused by every block of its slot, so that blocks allocate no
-    large array: one allocated and freed a block returns its pages to the system
-    each time, and touching them again (page faults, zeroing) cost a third of a
-    prescribed-area solve.
+    Per slot: nodes (6, K) of the filling segments at the run's steps, the open
+    canopy's, the search's and the first guesses'; lane tables (5, 3, 2N, LANES) of
+    the filling segments, the search's and the first guesses', and known terms
+    (4, 4, 2N, LANES) of the first four, N = ``knots`` (a segment up to T = 1);
+    node states (4, K, LANES) and dynamics (8, K, LANES) and the open canopy's
+    tables and terms, K = ``kmax`` (a long ``end_time`` takes many). Reused by
+    every block of its slot, so that blocks allocate no large array: one allocated
+    and freed a block returns its pages to the system each time, and touching them
+    again (page faults, zeroing) cost a third of a prescribed-area solve.
     """
     return (
         np.empty((slots, 6, kmax)),
-        np.empty((slots, 6, 3, 2 * kmax, LANES)),
-        np.empty((slots, 5, 4, 2 * kmax, LANES)),
+        np.empty((slots, 5, 3, 2 * knots, LANES)),
+        np.empty((slots, 4, 4, 2 * knots, LANES)),
         np.empty((slots, 4, kmax, LANES)),
         np.empty((slots, 8, kmax, LANES)),
+        np.empty((slots, 3, 2 * kmax, LANES)),
+        np.empty((slots, 4, 2 * kmax, LANES)),
     )
 
 

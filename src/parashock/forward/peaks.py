@@ -21,14 +21,13 @@ BATCH_PEAK_ITERATIONS = 10
 """Golden-section reductions of the batch solver's peak search (its kernel's too),
 which then ends on a parabolic step (:func:`maximize` with ``parabola``).
 
-Ten shrink the two node intervals around the largest node by 0.618^10 ~ 8e-3, to
-4e-5 in T at the fits' 0.005 steps, where the force is a parabola to within its
-round-off: the vertex is then as exact as round-off in the force lets a smooth
-maximum be located, ~ sqrt(2 eps F / F''), some 1e-8 of t_f. Against 64
-reductions without the step (which the reference solver, with steps up to 20
-times longer, keeps) the peak time moves by at most 1.0e-8 of t_f and F_max by
-2e-15 over 3,000 cases of the paper's range in either mode; 8 reductions move it
-by 6e-8. [-]"""
+Ten shrink the two node intervals around the largest node by 0.618^10 ~ 8e-3, to 2e-5 in
+T at the default 0.0025 steps (4e-5 at the fits' 0.005), where the force is a parabola
+to within its round-off: the vertex is then as exact as round-off in the force lets a
+smooth maximum be located, ~ sqrt(2 eps F / F''), some 1e-8 of t_f. Against 64
+reductions without the step (which the reference solver, with steps up to 20 times
+longer, keeps) the peak time moves by at most 1.0e-8 of t_f and F_max by 2e-15 over
+3,000 cases of the paper's range in either mode; 8 reductions move it by 6e-8. [-]"""
 
 
 def maximize(
