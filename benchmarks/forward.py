@@ -41,7 +41,6 @@ import time
 import numpy as np
 from plainfloat import PlainCase
 
-from parashock.atmosphere import air_density
 from parashock.conditions import Conditions
 from parashock.data import shipped_functions_path
 from parashock.forward.batch import solve_batch
@@ -49,6 +48,7 @@ from parashock.forward.reference import solve
 from parashock.functions import InputFunctions
 from parashock.io.tables import read_functions
 from parashock.options import ModelOptions
+from parashock.synth.ranges import paper_range_cases
 
 FT, LBF, G = 0.3048, 4.4482216152605, 9.80665
 
@@ -64,23 +64,7 @@ def functions(mode: str = "prescribed_area") -> InputFunctions:
 
 def cases(n: int, seed: int = 2026) -> list[Conditions]:
     """n cases spread over the paper's range."""
-    rng = np.random.default_rng(seed)
-    d0 = np.exp(rng.uniform(np.log(3), np.log(100), n))
-    loading = np.exp(rng.uniform(np.log(0.05), np.log(1.0), n))
-    weight = np.clip(loading * np.pi * d0**2 / 4, 0.5, 5400)
-    velocity = rng.uniform(50, 360, n)
-    altitude = rng.uniform(0, 10_000, n) * FT
-    rho = air_density(altitude)
-    return [
-        Conditions(
-            nominal_diameter=d * FT,
-            suspended_mass=w * LBF / G,
-            snatch_velocity=v * FT,
-            air_density=r,
-            altitude=h,
-        )
-        for d, w, v, r, h in zip(d0, weight, velocity, rho, altitude, strict=True)
-    ]
+    return paper_range_cases(n, seed)
 
 
 def _loop(pair, sample_cases, options, rtol, method):

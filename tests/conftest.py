@@ -95,6 +95,17 @@ USAF44 = _usaf44()
 
 
 @pytest.fixture(scope="session")
+def reefed_extractions():
+    """The extractions of the reefed dataset's usable records (a worker's once)."""
+    from parashock.extraction import extract_many
+    from parashock.io import read_dataset
+
+    records = read_dataset([REPO / "datasets" / "usaf-reefed"], skip_bad=True).records
+    out = extract_many(records, errors="report", progress=False)
+    return [e for e in out if not isinstance(e, Exception)]
+
+
+@pytest.fixture(scope="session")
 def usaf44():
     return USAF44
 

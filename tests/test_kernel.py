@@ -23,30 +23,15 @@ from parashock.forward.compiled import default_engine, resolve_engine, set_engin
 from parashock.forward.staged_batch import solve_staged_batch
 from parashock.functions import InputFunctions
 from parashock.options import ModelOptions
+from parashock.synth.ranges import paper_range_cases
 
 FT, LBF, G = 0.3048, 4.4482216152605, 9.80665
 RTOL = 1e-7
 
 
 def paper_cases(n: int, seed: int = 7) -> list[Conditions]:
-    """n cases over the paper's range (D0 3-100 ft, W 0.5-5400 lbf, v_s 50-360 ft/s,
-    canopy loadings 0.05-1 lbf/ft^2, altitudes 0-10,000 ft)."""
-    rng = np.random.default_rng(seed)
-    d0 = np.exp(rng.uniform(np.log(3), np.log(100), n))
-    loading = np.exp(rng.uniform(np.log(0.05), np.log(1.0), n))
-    weight = np.clip(loading * np.pi * d0**2 / 4, 0.5, 5400)
-    velocity = rng.uniform(50, 360, n)
-    altitude = rng.uniform(0, 10_000, n) * FT
-    return [
-        Conditions(
-            nominal_diameter=d * FT,
-            suspended_mass=w * LBF / G,
-            snatch_velocity=v * FT,
-            air_density=float(air_density(h)),
-            altitude=h,
-        )
-        for d, w, v, h in zip(d0, weight, velocity, altitude, strict=True)
-    ]
+    """n cases over the paper's range (paper_range_cases)."""
+    return paper_range_cases(n, seed)
 
 
 def sweep_cases(n: int, seed: int = 11) -> list[Conditions]:

@@ -45,10 +45,8 @@ OPTIONS = ModelOptions()  # prescribed_area
 
 
 @pytest.fixture(scope="module")
-def extractions():
-    records = read_dataset([DATASET], skip_bad=True).records
-    out = extract_many(records, errors="report", progress=False)
-    return [e for e in out if not isinstance(e, Exception)]
+def extractions(reefed_extractions):
+    return reefed_extractions
 
 
 @pytest.fixture(scope="module")

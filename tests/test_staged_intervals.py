@@ -17,7 +17,6 @@ import pytest
 from parashock.averaging import derive
 from parashock.averaging.staged import measured_stage_peaks
 from parashock.cli import main
-from parashock.extraction import extract_many
 from parashock.extraction.fullopen import with_full_open_area
 from parashock.forward.staged_batch import solve_staged_batch
 from parashock.functions import FOLD_PREFIX, stage_kind_pairs
@@ -28,7 +27,6 @@ from parashock.intervals import (
     calibrate,
     cv_plus_interval,
 )
-from parashock.io import read_dataset
 from parashock.io.tables import read_functions, write_functions
 from parashock.options import ModelOptions
 from parashock.prediction import prediction_interval, staged_intervals
@@ -45,10 +43,8 @@ OPTIONS = ModelOptions()
 
 
 @pytest.fixture(scope="module")
-def extractions():
-    records = read_dataset([DATASET], skip_bad=True).records
-    out = extract_many(records, errors="report", progress=False)
-    return [e for e in out if not isinstance(e, Exception)]
+def extractions(reefed_extractions):
+    return reefed_extractions
 
 
 @pytest.fixture(scope="module")

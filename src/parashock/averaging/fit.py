@@ -286,6 +286,25 @@ class ForwardDifferenceProblem:
             raise FitError(f"{failure}: {result.message}")
         return result, start
 
+    @staticmethod
+    def details(result, start, settings) -> dict:
+        """The optimiser's account of a :meth:`minimise` run, for a result's details.
+
+        Costs at the start and the end, evaluations, iterations, status, message,
+        the parameters and the penalties' weights.
+        """
+        return {
+            "cost_start": float(0.5 * np.sum(start**2)),
+            "cost_end": float(result.cost),
+            "evaluations": int(result.nfev),
+            "iterations": int(result.njev),
+            "status": int(result.status),
+            "message": str(result.message),
+            "parameters": result.x.tolist(),
+            "smoothness": settings["smoothness"],
+            "closeness": settings["closeness"],
+        }
+
     def fun(self, p) -> np.ndarray:
         """All residuals at p (the last point's are kept: the optimiser asks twice)."""
         if self.last_point is not None and np.array_equal(self.last_point, p):
@@ -397,15 +416,7 @@ def fit_pair(mean_area, mean_inflow, records, grid, options, settings):
     details = {
         "start_area": start_area,
         "start_inflow": start_inflow,
-        "cost_start": float(0.5 * np.sum(start**2)),
-        "cost_end": float(result.cost),
-        "evaluations": int(result.nfev),
-        "iterations": int(result.njev),
-        "status": int(result.status),
-        "message": str(result.message),
-        "parameters": result.x.tolist(),
-        "smoothness": settings["smoothness"],
-        "closeness": settings["closeness"],
+        **problem.details(result, start, settings),
         "intervals": settings["intervals"],
     }
     return area, inflow, details

@@ -231,18 +231,10 @@ def fit_stage_kinds(means: dict, targets: StagePeakTargets, options, settings):
     start_peaks = start[: len(targets.rows)]
     end_peaks = problem.fun(result.x)[: len(targets.rows)]
     details = {
-        "cost_start": float(0.5 * np.sum(start**2)),
-        "cost_end": float(result.cost),
-        "evaluations": int(result.nfev),
-        "iterations": int(result.njev),
-        "status": int(result.status),
-        "message": str(result.message),
+        **problem.details(result, start, settings),
         "peaks": len(targets.rows),
         "rms_start": float(np.sqrt(np.mean(start_peaks**2))),
         "rms_end": float(np.sqrt(np.mean(end_peaks**2))),
-        "parameters": result.x.tolist(),
-        "smoothness": settings["smoothness"],
-        "closeness": settings["closeness"],
         "intervals": settings["intervals"],
     }
     return problem.pairs_of(result.x), details

@@ -242,7 +242,7 @@ def solve_chunk(
     # the kernel sees the cases in blocks of like ones (block_order); the results
     # are put back in the chunk's order below
     order = block_order(cases, pair)
-    table = _own(table[order])
+    table = table[order]  # a new C-ordered array
     imposed_tf, guesses, durations = imposed_tf[order], guesses[order], durations[order]
     summary = np.full((n, 10), np.nan)
     codes = np.zeros(n, dtype=np.int64)

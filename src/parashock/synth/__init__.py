@@ -5,4 +5,5 @@
   (each test's model and run) and :mod:`~parashock.synth.noise` (its measurement);
 - :mod:`~parashock.synth.rawlogs`: raw logger and film files written from records;
 - :mod:`~parashock.synth.flights`: whole flights as loggers on the load record them.
+- :mod:`~parashock.synth.ranges`: cases spread over the paper's range.
 """
