@@ -406,8 +406,17 @@ def lane_node_dynamics(
         for lane in range(lanes):
             case = cases[lane]
             t = tf[lane]
+            v = store[0, j, lane]
+            u = store[1, j, lane]
+            w = store[2, j, lane]
+            fill = store[3, j, lane]
             fr = free[lane]
-            v, fill, cos_theta, sin_theta = _node_state(store, j, lane, fr, cos0, sin0)
+            # written out here and in _known_node_dynamics: a shared helper
+            # returning the four values kept the loop from vector instructions
+            # (prescribed_area 21,500 -> 16,800 cases/s)
+            norm = math.sqrt(u * u + w * w)
+            cos_theta = w / norm if fr else cos0[lane]
+            sin_theta = u / norm if fr else sin0[lane]
             a, da, dfill = continuity_area(fill, tabs[2, p, lane], v, t, case, opt)
             m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
             weight, drag, inertia = motion(a, m_i, m_a, dm, t, case, opt, inflating)
@@ -429,21 +438,6 @@ def lane_node_dynamics(
                 fr,
                 work,
             )
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _node_state(store, j, lane, fr, cos0, sin0):
-    """(v, fill, cos theta, sin theta) of a lane's node.
-
-    cos(theta) = w / s and sin(theta) = u / s on a free trajectory, the segment's
-    start angle's on a fixed one.
-    """
-    u = store[1, j, lane]
-    w = store[2, j, lane]
-    norm = math.sqrt(u * u + w * w)
-    cos_theta = w / norm if fr else cos0[lane]
-    sin_theta = u / norm if fr else sin0[lane]
-    return store[0, j, lane], store[3, j, lane], cos_theta, sin_theta
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -493,8 +487,13 @@ def _known_node_dynamics(
         for lane in range(cases.shape[0]):
             case = cases[lane]
             t = tf[lane]
+            v = store[0, j, lane]
+            u = store[1, j, lane]
+            w = store[2, j, lane]
             fr = free[lane]
-            v, _, cos_theta, sin_theta = _node_state(store, j, lane, fr, cos0, sin0)
+            norm = math.sqrt(u * u + w * w)
+            cos_theta = w / norm if fr else cos0[lane]
+            sin_theta = u / norm if fr else sin0[lane]
             a = 1.0 if is_open else tabs[0, p, lane]
             da = 0.0 if is_open else tabs[1, p, lane]
             m_i, m_a, _ = masses(a, da, T, case, opt, inflating, is_open)
