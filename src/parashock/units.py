@@ -238,7 +238,29 @@ def unit_table(units: str) -> dict[str, str]:
     return IMPERIAL if units == "imperial" else SI
 
 
-_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+NUMBER_PATTERN = r"(?>[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)"
+"""A decimal number as the readers take it (``12``, ``-1.5``, ``.5``, ``3.``,
+``2e-3``): one atomic group without nested ambiguous repeats, so that a match takes
+a time linear in the text, however long a damaged cell's run of digits."""
+
+_LEADING_NUMBER = re.compile(rf"\s*({NUMBER_PATTERN})")
+
+
+def split_number(text: str) -> tuple[str, str] | None:
+    r"""``(number, rest)`` of a text that starts with a number, ``rest`` stripped.
+
+    ``None`` when the text does not start with a number, or when what follows it
+    runs over a line break (``"12 lbf"`` is ``("12", "lbf")``; ``"12"`` is
+    ``("12", "")``). Linear in the length of the text, unlike a regular expression
+    with a lazy middle and a trailing ``\s*$``.
+    """
+    match = _LEADING_NUMBER.match(text)
+    if match is None:
+        return None
+    rest = text[match.end() :].strip()
+    return None if "\n" in rest else (match.group(1), rest)
+
+
 _POUND_MASS = {"lb", "lbs", "pound", "pounds", "lbm"}
 
 
@@ -405,15 +427,15 @@ def parse_number_and_unit(
         The number is not a finite number.
     """
     where = {"field": field, "source": source, "line": line}
-    match = _NUMBER.match(text)
-    if match is None:
+    parts = split_number(text)
+    if parts is None:
         raise ValueRangeError(
             f"expected a number with a unit, found '{text.strip()}'", **where
         )
-    number = float(match.group(1))
+    number = float(parts[0])
     if not math.isfinite(number):
         raise ValueRangeError(f"expected a finite number, found '{text.strip()}'", **where)
-    unit_text = parse_unit(match.group(2), kind, **where)
+    unit_text = parse_unit(parts[1], kind, **where)
     return number, unit_text
 
 

@@ -118,7 +118,7 @@ UNIT_SWAPS = (
     "x" * 300,
 )
 
-_NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?![\w.])")
+_NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?(?![\w.])")
 _BRACKET_UNIT = re.compile(r"\[([^\[\]\n]*)\]|\(([^()\n]*)\)")
 _VALUE_UNIT = re.compile(r"(\d)( +)([A-Za-z\u00b0\u00b5][\w/^*.\u00b0\u00b5-]*)")
 _UNIT_WORD = re.compile(r"\b(lbf|lb|ft/s|fps|ft|s|in|deg|kg|m|N|g|counts|Hz|fps)\b")
@@ -575,7 +575,7 @@ def mutate_binary(data: bytes, seed, *, ops: int | None = None) -> Mutant:
 
 # ------------------------------------------------------ structured file formats
 
-_PLAIN_NUMBER = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
+_PLAIN_NUMBER = re.compile(r"^[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?$")
 
 
 def mutate_rows(rows: list[list], seed) -> tuple[list[list], list[str]]:

@@ -27,7 +27,9 @@ from parashock.exceptions import (
 )
 from parashock.ingest.clocktext import clock_seconds, increasing, parse_rate, text_times
 from parashock.ingest.rawtables import RawTable, fold_name
-from parashock.units import parse_unit, to_si
+from parashock.units import NUMBER_PATTERN, parse_unit, to_si
+
+_SECONDS = re.compile(rf"^({NUMBER_PATTERN})\s*(s)?$")
 
 __all__ = [
     "TIME_NAMES",
@@ -131,7 +133,7 @@ class Clock:
         log's own clock readings.
         """
         value = str(text).strip()
-        match = re.match(r"^([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)\s*(s)?$", value)
+        match = _SECONDS.match(value)
         if match:
             number = float(match.group(1))
             if self.epoch is not None and number > EPOCH_THRESHOLD:

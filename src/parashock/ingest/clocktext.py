@@ -8,13 +8,12 @@ strictly increasing). The clock of a log is :mod:`~parashock.ingest.clocks`'.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pandas as pd
 
 from parashock.exceptions import OptionsError, TableError
 from parashock.ingest.rawtables import RawTable
+from parashock.units import split_number
 
 __all__ = [
     "RATE_LIMITS",
@@ -48,12 +47,12 @@ def parse_rate(text, option: str) -> float:
     if isinstance(text, int | float):
         value, unit = float(text), "hz"
     else:
-        match = re.match(r"^\s*([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)\s*(.*?)\s*$", str(text))
-        if match is None:
+        parts = split_number(str(text))
+        if parts is None:
             raise OptionsError(
                 f"{option}: expected a rate such as '1000 Hz', found '{text}'"
             )
-        value, unit = float(match.group(1)), (match.group(2) or "hz").lower()
+        value, unit = float(parts[0]), (parts[1] or "hz").lower()
     if unit not in _FREQUENCY_UNITS:
         raise OptionsError(
             f"{option}: expected a rate in Hz, kHz or fps, found the unit '{unit}'"

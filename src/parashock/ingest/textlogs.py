@@ -18,6 +18,7 @@ import pandas as pd
 
 from parashock.exceptions import FileFormatError, TableError
 from parashock.ingest.rawtables import LABEL, RawColumn, RawTable, check_finite, split_label
+from parashock.units import NUMBER_PATTERN
 
 __all__ = [
     "SNIFF_LINES",
@@ -40,7 +41,7 @@ MAX_LINE_LENGTH = 65536
 a longer one is a damaged file, refused before any parsing. [characters]"""
 
 _DELIMITERS = {"\t": "tab", ";": "semicolon", ",": "comma", " ": "white space"}
-_NUMBER = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
+_NUMBER = re.compile(rf"^{NUMBER_PATTERN}$")
 _DECIMAL_COMMA = re.compile(r"^[-+]?\d*,\d+(?:[eE][-+]?\d+)?$")
 _CLOCK = re.compile(
     r"^(?:\d{4}-\d{2}-\d{2}[ T])?\d{1,2}:\d{2}(?::\d{2}(?:[.,]\d+)?)?$|"

@@ -26,7 +26,7 @@ from parashock.io.quantities import (
     area_ratio,
     read_force,
 )
-from parashock.units import parse_number_and_unit, to_si
+from parashock.units import parse_number_and_unit, split_number, to_si
 
 __all__ = [
     "STAGE_FIELDS",
@@ -64,7 +64,6 @@ _STAGE_LIMITS = {
 """Hard limits of the stages' lists, as :data:`HARD_LIMITS` (SI low, high, stated)."""
 
 _STAGE_PEAK = re.compile(r"^max_force_([1-9][0-9]{0,3})$")
-_NUMBER_UNIT = re.compile(r"^\s*[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*(.*?)\s*$")
 
 
 def stage_peak_index(key: str) -> int | None:
@@ -139,12 +138,12 @@ def read_quantity_list(
     kind = kind or field_kind(key)
     where = {"field": key, "source": source, "line": line}
     items = split_list(text, key, source=source, line=line)
-    unit_match = _NUMBER_UNIT.match(items[-1])
-    last_unit = unit_match.group(1) if unit_match else ""
+    last = split_number(items[-1])
+    last_unit = last[1] if last else ""
     values = []
     for k, item in enumerate(items, start=1):
-        match = _NUMBER_UNIT.match(item)
-        written = item if match is None or match.group(1) else f"{item} {last_unit}"
+        parts = split_number(item)
+        written = item if parts is None or parts[1] else f"{item} {last_unit}"
         stage = f" (item {k} of '{text.strip()}')" if len(items) > 1 else ""
         try:
             number, unit = parse_number_and_unit(written, kind, **where)
