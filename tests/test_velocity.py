@@ -8,7 +8,7 @@ import pytest
 from parashock.conditions import Conditions
 from parashock.exceptions import ExtractionError
 from parashock.extraction.forcefit import fit_force
-from parashock.extraction.velocity import impulse_velocity
+from parashock.extraction.velocity import impulse_velocity, reference_load_velocity
 from parashock.options import ModelOptions
 
 F0, M, VS, TF = 5000.0, 100.0, 70.0, 0.8
@@ -96,3 +96,37 @@ def test_a_load_stopped_by_the_force_names_the_impulse_and_the_momentum(fit):
     assert "falls to zero" in message
     assert "impulse of the force to t_f: 2000 N s" in message
     assert "m_l v_s: 1400 N s" in message
+
+
+def test_load_equation_on_realistic_records_equals_solve_ivp(monkeypatch):
+    # the velocity of real-shaped records (force fits of degree up to ~20, measured
+    # area functions, long horizontal fills): the fixed RK4 steps against DOP853 at
+    # rtol 1e-13, within 1e-9 relative in v and 1e-9 rad in theta
+    import parashock as ps
+    from parashock.data import find_dataset
+    from parashock.extraction import steps
+
+    calls = []
+
+    def spy(*args, **kwargs):
+        vel = impulse_velocity(*args, **kwargs)
+        calls.append((args, kwargs, vel))
+        return vel
+
+    monkeypatch.setattr(steps, "impulse_velocity", spy)
+    records = ps.read_dataset(find_dataset("usaf-realistic")).records
+    synthetic = ps.read_dataset(find_dataset("usaf-synthetic")).records
+    for record in records[::6] + synthetic[::9]:
+        ps.extract(record, method="paper")
+    assert len(calls) == len(records[::6]) + len(synthetic[::9])
+    free = 0
+    for (T, force_fit, c), kwargs, vel in calls:
+        free += c.trajectory == "free"
+        tf = kwargs["filling_time"]
+        ref = reference_load_velocity(
+            T, force_fit, c, filling_time=tf, area=kwargs["area"], options=kwargs["options"]
+        )
+        v, theta = ref.velocity, ref.trajectory_angle
+        np.testing.assert_allclose(vel.velocity, v, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(vel.trajectory_angle, theta, rtol=0, atol=1e-9)
+    assert free >= 5  # the trajectory-angle equation is exercised

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 from scipy.optimize import least_squares, lsq_linear
 
+from parashock.blasthreads import one_blas_thread
 from parashock.exceptions import FitError
 from parashock.forward.batch import solve_pairs
 from parashock.functions import InputFunctions
@@ -397,6 +398,7 @@ class _FitProblem(ForwardDifferenceProblem):
         return np.concatenate(parts)
 
 
+@one_blas_thread
 def fit_pair(mean_area, mean_inflow, records, grid, options, settings):
     """The ``fit`` pair in ``options.mode``: least squares over all force histories."""
     targets = ForceTargets.from_records(records)

@@ -23,6 +23,7 @@ keywords.
 
 from __future__ import annotations
 
+from parashock.blasthreads import one_blas_thread
 from parashock.exceptions import ExtractionError, InputError
 from parashock.extraction.bands import extraction_bands
 from parashock.extraction.joint import joint_extract_many
@@ -36,6 +37,7 @@ from parashock.records import TestRecord
 __all__ = ["extract", "extract_many", "extract_stages"]
 
 
+@one_blas_thread
 def extract(
     record: TestRecord,
     extraction: ExtractionOptions | None = None,
@@ -97,6 +99,7 @@ def extract(
     return _finish([result], settings, "raise")[0]
 
 
+@one_blas_thread
 def extract_stages(
     record: TestRecord,
     extraction: ExtractionOptions | None = None,
@@ -138,6 +141,7 @@ def extract_stages(
     return _finish_staged([staged], settings)[0]
 
 
+@one_blas_thread
 def extract_many(
     records,
     extraction: ExtractionOptions | None = None,

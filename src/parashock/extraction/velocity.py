@@ -24,7 +24,7 @@ from parashock.exceptions import ExtractionError, OptionsError
 from parashock.options import VELOCITY_METHODS, ModelOptions
 from parashock.physics.dynamics import Cases, initial_phase_end, mass_terms
 
-__all__ = ["VelocityHistory", "impulse_velocity"]
+__all__ = ["VelocityHistory", "impulse_velocity", "reference_load_velocity"]
 
 
 @dataclass
@@ -58,7 +58,7 @@ def impulse_velocity(
     method: str = "load_equation",
     area=None,
     options: ModelOptions | None = None,
-    rtol: float = 1e-11,
+    step: float | None = None,
 ) -> VelocityHistory:
     """System velocity from the fitted force, Eq. 7 or the load's equation of motion.
 
@@ -81,8 +81,9 @@ def impulse_velocity(
         it the trajectory angle follows Eq. 14 throughout.
     options : ModelOptions, optional
         Gravity, apparent-mass model and T_0 rule.
-    rtol : float, optional
-        Relative tolerance of the integration.
+    step : float, optional
+        Longest T-step of the load equation's RK4 integration (default
+        :data:`LOAD_STEP`). [-]
 
     Returns
     -------
@@ -103,8 +104,9 @@ def impulse_velocity(
         return _paper_eq7_velocity(grid, force_fit, conditions, tf)
     if method != "load_equation":
         raise OptionsError(f"method: expected one of {VELOCITY_METHODS}, found {method!r}")
-    rhs = _load_equation(force_fit, conditions, tf, area, options)
-    return _integrate_load_equation(rhs, grid, force_fit, conditions, tf, options, rtol)
+    terms = _load_equation(force_fit, conditions, tf, area, options)
+    step = step or LOAD_STEP
+    return _integrate_load_equation(terms, grid, force_fit, conditions, tf, step)
 
 
 def _paper_eq7_velocity(grid, force_fit, conditions, tf) -> VelocityHistory:
@@ -116,52 +118,139 @@ def _paper_eq7_velocity(grid, force_fit, conditions, tf) -> VelocityHistory:
     return VelocityHistory(grid, v, theta, "paper_eq7")
 
 
-def _load_equation(force_fit, conditions, tf, area, options):
-    """dy/dT of (v, theta) for the load: m_l dv/dt = m_l g cos(theta) - F - D_l.
+LOAD_STEP = 1.0 / 8192
+"""Longest T-step of the fixed RK4 integration of the load's equation. [-]
 
-    The trajectory angle follows Eq. 14 below T_0 (or throughout without the area
-    function) and Eq. 3 above it, with m_T from the measured area.
+The terms that depend on T alone (the force fit, the area function and the canopy
+masses) are evaluated at every step's start, middle and end at once; the steps end
+on every grid point and at T_0 and T = 1, where the trajectory-angle equation
+changes. Against ``solve_ivp`` (DOP853 at rtol 1e-13) the velocity agrees to better
+than 1e-10 relative on the shipped records (tests/test_velocity.py)."""
+
+
+def _load_equation(force_fit, conditions, tf, area, options):
+    """The load's equation m_l dv/dt = m_l g cos(theta) - F - D_l, as coefficients.
+
+    In T, with y = (v, theta)::
+
+        dv/dT     = t_f (g cos(theta) - F(T)/m_l - (rho C_D S_l / 2 m_l) v^2)
+        dtheta/dT = -t_f g f(T) sin(theta) / v
+
+    with f = 1 below T_0 (Eq. 14; throughout without the area function) and
+    f = m_sys / m_T above it (Eq. 3, m_T from the measured area), and f = 0 for a
+    fixed trajectory.
     """
     cases = Cases.from_conditions([conditions], options)
     g = float(cases.gravity[0])
     t0 = float(initial_phase_end(cases, tf)[0])
     m_l = conditions.suspended_mass
     m_sys = float(cases.system_mass[0])
-    q_load = 0.5 * conditions.air_density * conditions.load_drag_area
     free = conditions.trajectory == "free"
 
-    def rhs(t, y):
-        v, theta = y
-        dv = g * np.cos(theta) - (force_fit(t) + q_load * v * v) / m_l
+    def force(T):
+        return np.broadcast_to(np.asarray(force_fit(T), dtype=float), T.shape)
+
+    def turning(T, phase):
+        """f(T) of the step's phase: 0 below T_0, 1 up to T = 1, 2 above."""
         if not free:
-            dtheta = 0.0
-        elif area is None or t < t0:
-            dtheta = -g * np.sin(theta) / v
+            return np.zeros(T.shape)
+        if area is None or phase == 0:
+            return np.ones(T.shape)
+        if phase == 1:
+            a = np.clip(np.broadcast_to(np.asarray(area[0](T), dtype=float), T.shape), 0, 1)
+            rate = np.broadcast_to(np.asarray(area[1](T), dtype=float), T.shape)
         else:
-            a = min(float(area[0](t)), 1.0) if t <= 1 else 1.0
-            rate = float(area[1](t)) if t <= 1 else 0.0
+            a, rate = np.ones(T.shape), np.zeros(T.shape)
+        m_i, m_a, _ = mass_terms(cases, T, a, rate, inflating=True)
+        return m_sys / (m_sys + m_i + m_a)
+
+    return {
+        "gravity": tf * g,
+        "drag": tf * 0.5 * conditions.air_density * conditions.load_drag_area / m_l,
+        "force": lambda T: tf * force(T) / m_l,
+        "turning": lambda T, phase: tf * g * turning(T, phase),
+        "initial_phase_end": t0,
+    }
+
+
+def _integrate_load_equation(terms, grid, force_fit, conditions, tf, step):
+    """Integrate the load's equation by RK4 steps of at most ``step`` in T."""
+    t0 = terms["initial_phase_end"]
+    end = float(grid[-1])
+    nodes = np.unique(np.concatenate([grid, [b for b in (t0, 1.0) if 0 < b < end]]))
+    counts = np.maximum(np.ceil(np.diff(nodes) / step).astype(int), 1)
+    lo = np.repeat(nodes[:-1], counts)
+    h = np.repeat(np.diff(nodes) / counts, counts)
+    lo = lo + h * (np.arange(h.size) - np.repeat(np.cumsum(counts) - counts, counts))
+    mid, hi = lo + h / 2, lo + h
+    hi[np.cumsum(counts) - 1] = nodes[1:]  # each interval ends on its node exactly
+    # the phase of each step by its middle: one-sided at T_0 and T = 1
+    phase = np.where(mid < t0, 0, np.where(mid <= 1.0, 1, 2))
+    at = np.stack([lo, mid, hi], axis=1)
+    force = terms["force"](at.ravel()).reshape(at.shape)
+    turning = np.empty(at.shape)
+    for p in (0, 1, 2):
+        rows = phase == p
+        if rows.any():
+            turning[rows] = terms["turning"](at[rows].ravel(), p).reshape(-1, 3)
+    from parashock.extraction.loadmotion import load_steps
+
+    v, theta, stalled = load_steps(
+        float(conditions.snatch_velocity),
+        float(conditions.trajectory_angle),
+        h,
+        force,
+        turning,
+        float(terms["gravity"]),
+        float(terms["drag"]),
+        1e-6 * conditions.snatch_velocity,
+    )
+    if stalled >= 0:
+        raise ExtractionError(_stall_message(float(hi[stalled]), force_fit, conditions, tf))
+    ends = np.concatenate([[0], np.cumsum(counts)])
+    on = ends[np.searchsorted(nodes, grid)]
+    return VelocityHistory(grid, v[on], theta[on], "load_equation")
+
+
+def reference_load_velocity(
+    T,
+    force_fit,
+    conditions: Conditions,
+    *,
+    filling_time: float,
+    area=None,
+    options: ModelOptions | None = None,
+    rtol: float = 1e-13,
+) -> VelocityHistory:
+    """The load equation's velocity by ``solve_ivp`` (DOP853), point by point.
+
+    The reference that :func:`impulse_velocity`'s fixed RK4 steps are tested and
+    benchmarked against: the same equation (Eqs. 3 and 14) with its right-hand side
+    evaluated at one T at a time, integrated adaptively over [0, T_0], [T_0, 1] and
+    [1, T_end] to ``rtol``. Parameters as :func:`impulse_velocity`'s.
+    """
+    options = options or ModelOptions()
+    grid = np.asarray(T, dtype=float)
+    c, tf = conditions, filling_time
+    cases = Cases.from_conditions([c], options)
+    g, m_sys = float(cases.gravity[0]), float(cases.system_mass[0])
+    t0 = float(initial_phase_end(cases, tf)[0])
+    q = 0.5 * c.air_density * c.load_drag_area
+
+    def rhs(t, y, above):
+        v, theta = y
+        dv = g * np.cos(theta) - (float(force_fit(t)) + q * v * v) / c.suspended_mass
+        factor = 1.0 if c.trajectory == "free" else 0.0
+        if above and factor and area is not None:
+            a, rate = (min(float(area[0](t)), 1.0), float(area[1](t))) if t <= 1 else (1, 0)
             m_i, m_a, _ = mass_terms(cases, t, max(a, 0.0), rate, inflating=True)
-            m_total = m_sys + float(m_i[0]) + float(m_a[0])
-            dtheta = -m_sys * g * np.sin(theta) / (m_total * v)
-        return [tf * float(dv), tf * float(dtheta)]
+            factor = m_sys / (m_sys + float(m_i[0]) + float(m_a[0]))
+        return [tf * dv, -tf * factor * g * np.sin(theta) / v]
 
-    rhs.initial_phase_end = t0
-    return rhs
-
-
-def _integrate_load_equation(rhs, grid, force_fit, conditions, tf, options, rtol):
-    """Integrate the load's equation piecewise over [0, T_0], [T_0, 1], [1, T_end]."""
-
-    def stalled(t, y):
-        return y[0] - 1e-6 * conditions.snatch_velocity
-
-    stalled.terminal = True
-    span = (0.0, float(grid[-1]))
-    inner = (b for b in (rhs.initial_phase_end, 1.0) if 0 < b < span[1])
-    breaks = sorted({0.0, *inner, span[1]})
-    v_out = np.empty(grid.shape)
-    th_out = np.empty(grid.shape)
-    y = [conditions.snatch_velocity, conditions.trajectory_angle]
+    out = np.empty((2, grid.size))
+    y = [c.snatch_velocity, c.trajectory_angle]
+    end = float(grid[-1])
+    breaks = sorted({0.0, *(b for b in (t0, 1.0) if 0 < b < end), end})
     for lo, hi in zip(breaks[:-1], breaks[1:], strict=True):
         sol = solve_ivp(
             rhs,
@@ -169,18 +258,16 @@ def _integrate_load_equation(rhs, grid, force_fit, conditions, tf, options, rtol
             y,
             method="DOP853",
             rtol=rtol,
-            atol=[rtol * conditions.snatch_velocity, rtol],
+            atol=[rtol * c.snatch_velocity, rtol],
             dense_output=True,
-            events=stalled,
+            args=(lo >= t0,),
         )
-        if sol.status == -1 or sol.t_events[0].size:
-            where = sol.t_events[0][0] if sol.t_events[0].size else hi
-            raise ExtractionError(_stall_message(where, force_fit, conditions, tf))
+        if sol.status == -1:
+            raise ExtractionError(f"the reference integration failed: {sol.message}")
         inside = (grid >= lo) & (grid <= hi)
-        states = sol.sol(grid[inside])
-        v_out[inside], th_out[inside] = states[0], states[1]
+        out[:, inside] = sol.sol(grid[inside])
         y = sol.y[:, -1]
-    return VelocityHistory(grid, v_out, th_out, "load_equation")
+    return VelocityHistory(grid, out[0], out[1], "load_equation")
 
 
 def _stall_message(where, force_fit, conditions, tf) -> str:
