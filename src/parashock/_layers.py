@@ -17,9 +17,17 @@ __all__ = ["LAYERS", "ENTRY_POINTS"]
 LAYERS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     (
         "ground",
-        ("_version", "_layers", "exceptions", "units", "atmosphere", "progress"),
+        (
+            "_version",
+            "_layers",
+            "exceptions",
+            "units",
+            "atmosphere",
+            "progress",
+            "blasthreads",
+        ),
         "errors and warnings, units, the standard atmosphere, the version, whether "
-        "to show progress bars",
+        "to show progress bars, BLAS in one thread for the fits",
     ),
     (
         "vocabulary",

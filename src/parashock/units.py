@@ -264,9 +264,23 @@ def split_number(text: str) -> tuple[str, str] | None:
 _POUND_MASS = {"lb", "lbs", "pound", "pounds", "lbm"}
 
 
+MAX_UNIT_LENGTH = 100
+"""The longest unit text read (``"slug/ft^3"`` is 9 characters): pint's own parser
+takes a time quadratic in the text (13 s on 40,000 characters), so a longer text,
+a damaged cell, is refused before it. [characters]"""
+
+
 @lru_cache(maxsize=512)
 def parse_units(text: str) -> pint.Unit:
-    """The pint unit of a unit text (``^`` read as ``**``); pint's errors pass."""
+    """The pint unit of a unit text (``^`` read as ``**``); pint's errors pass.
+
+    Raises
+    ------
+    ValueError
+        A text longer than :data:`MAX_UNIT_LENGTH`.
+    """
+    if len(text) > MAX_UNIT_LENGTH:
+        raise ValueError(f"a unit text of {len(text)} characters")
     return ureg.parse_units(text.replace("^", "**"))
 
 
@@ -319,6 +333,12 @@ def parse_unit(
         if kind == "dimensionless":
             return ""
         raise UnitError(f"expected {wanted}, found no unit", **where)
+    if len(unit_text) > MAX_UNIT_LENGTH:
+        raise UnitError(
+            f"expected {wanted}, found a text of {len(unit_text)} characters "
+            f"('{unit_text[:20]}...'; a unit has at most {MAX_UNIT_LENGTH})",
+            **where,
+        )
     try:
         unit = parse_units(_effective_unit(unit_text, kind))
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:

@@ -20,8 +20,11 @@ from parashock.exceptions import MissingFieldError, TableError
 
 __all__ = ["RawColumn", "RawTable", "fold_name", "split_label", "check_finite", "LABEL"]
 
-#: A column label with its unit: ``name [unit]`` or ``name (unit)``.
-LABEL = re.compile(r"^\s*(.*?)\s*(?:\[([^\[\]]*)\]|\(([^()]*)\))\s*$")
+#: A column label with its unit: ``name [unit]`` or ``name (unit)``. The name is
+#: empty or ends in a non-space character and the spaces around it are possessive,
+#: so that a match takes a time linear in the label, however long a damaged cell's
+#: run of spaces (the same labels and groups as a lazy name between ``\s*``).
+LABEL = re.compile(r"^\s*+((?:.*?\S)?)\s*+(?:\[([^\[\]]*)\]|\(([^()]*)\))\s*$")
 
 
 @dataclass

@@ -37,11 +37,11 @@ def read_test_sheet(path) -> tuple[dict[str, str], dict[str, int]]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FileFormatError(f"expected TOML, found: {exc}", source=str(path)) from None
+    key_lines = _key_lines(text)
     lines = {}
     fields = {}
     for key, value in data.items():
-        match = re.search(rf"^\s*{re.escape(key)}\s*=", text, flags=re.MULTILINE)
-        line = text[: match.start()].count("\n") + 1 if match else None
+        line = key_lines.get(key)
         lines[key] = line
         if isinstance(value, dict | list):
             raise FileFormatError(
@@ -63,6 +63,27 @@ def read_test_sheet(path) -> tuple[dict[str, str], dict[str, int]]:
                 )
         fields[key] = str(value).strip()
     return fields, lines
+
+
+_KEY_LINE = re.compile(r"^[ \t]*+([A-Za-z0-9_-]++)[ \t]*+=", flags=re.MULTILINE)
+"""A ``key = value`` line of a TOML text: its bare key (TOML's blanks are spaces and
+tabs, and a key and its ``=`` share a line)."""
+
+
+def _key_lines(text: str) -> dict[str, int]:
+    """The line of each bare key's first ``key = value`` in ``text`` (from 1).
+
+    One pass over the text, so that a sheet is read in a time linear in its length,
+    however many keys and blank lines it has. A quoted key (``"a b" = 1``) has no
+    line.
+    """
+    lines: dict[str, int] = {}
+    line, last = 1, 0
+    for match in _KEY_LINE.finditer(text):
+        line += text.count("\n", last, match.start())
+        last = match.start()
+        lines.setdefault(match.group(1), line)
+    return lines
 
 
 def _kind_unit(kind: str) -> str:

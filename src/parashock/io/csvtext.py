@@ -55,12 +55,19 @@ COLUMN_ALIASES: dict[str, str] = {
 }
 
 
-LABEL_PATTERN = re.compile(r"^\s*([^\[\]]*?)\s*\[([^\[\]]*)\]\s*$")
-"""A column header with its unit in brackets: ``force [lbf]`` (the form written)."""
+LABEL_PATTERN = re.compile(r"^\s*+((?:[^\[\]]*?[^\[\]\s])?)\s*+\[([^\[\]]*)\]\s*$")
+"""A column header with its unit in brackets: ``force [lbf]`` (the form written).
 
-PAREN_LABEL_PATTERN = re.compile(r"^\s*([^\[\]()]*?)\s*\(([^\[\]()]*)\)\s*$")
+The name is empty or ends in a non-space character and the spaces around it are
+possessive, so that a match takes a time linear in the header, however long a
+damaged cell's run of spaces."""
+
+PAREN_LABEL_PATTERN = re.compile(
+    r"^\s*+((?:[^\[\]()]*?[^\[\]()\s])?)\s*+\(([^\[\]()]*)\)\s*$"
+)
 """A column header with its unit in parentheses: ``Force (lbf)``, ``t(s)`` (read, as
-``parashock import`` reads a log's headers; never written)."""
+``parashock import`` reads a log's headers; never written). Linear in the header as
+:data:`LABEL_PATTERN` is."""
 
 #: The unit a message suggests for a record column written without one.
 EXAMPLE_UNITS = {
