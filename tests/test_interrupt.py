@@ -77,7 +77,7 @@ def test_an_interrupted_extraction_says_one_line_and_leaves_nothing(tmp_path):
     arguments = ["extract", str(DATASET), "--extraction", "paper", "--out", str(out)]
     status, lines = _interrupt(arguments, tmp_path, 2.0)
     # 130, or killed by SIGINT (-2): a shell reports either as 130
-    assert status in (130, -signal.SIGINT)
+    assert status in (130, -signal.SIGINT), lines
     assert lines == ["parashock: interrupted"]
     _nothing_partial(out)
 
@@ -94,6 +94,6 @@ def test_an_interrupt_shuts_the_dask_cluster_down_quietly(tmp_path, moment):
         status, lines = _interrupt(arguments, tmp_path, 2.5)
     else:  # the cluster is up and the 30 folds run (about 20 s of them)
         status, lines = _interrupt(arguments, tmp_path, 8.0)
-    assert status in (130, -signal.SIGINT)
+    assert status in (130, -signal.SIGINT), lines
     assert lines == ["parashock: interrupted"]
     _nothing_partial(out)
