@@ -53,27 +53,15 @@ def load_steps(v0, theta0, h, force, turning, gravity, drag, stall):
     theta = np.empty(n + 1)
     v[0], theta[0] = v0, theta0
     for k in range(n):
-        dt = h[k]
-        a_v, a_t = _rates(v[k], theta[k], gravity, force[k, 0], drag, turning[k, 0])
+        dt, f, w = h[k], force[k], turning[k]
+        a_v, a_t = _rates(v[k], theta[k], gravity, f[0], drag, w[0])
         b_v, b_t = _rates(
-            v[k] + 0.5 * dt * a_v,
-            theta[k] + 0.5 * dt * a_t,
-            gravity,
-            force[k, 1],
-            drag,
-            turning[k, 1],
+            v[k] + 0.5 * dt * a_v, theta[k] + 0.5 * dt * a_t, gravity, f[1], drag, w[1]
         )
         c_v, c_t = _rates(
-            v[k] + 0.5 * dt * b_v,
-            theta[k] + 0.5 * dt * b_t,
-            gravity,
-            force[k, 1],
-            drag,
-            turning[k, 1],
+            v[k] + 0.5 * dt * b_v, theta[k] + 0.5 * dt * b_t, gravity, f[1], drag, w[1]
         )
-        d_v, d_t = _rates(
-            v[k] + dt * c_v, theta[k] + dt * c_t, gravity, force[k, 2], drag, turning[k, 2]
-        )
+        d_v, d_t = _rates(v[k] + dt * c_v, theta[k] + dt * c_t, gravity, f[2], drag, w[2])
         v[k + 1] = v[k] + dt / 6 * (a_v + 2 * b_v + 2 * c_v + d_v)
         theta[k + 1] = theta[k] + dt / 6 * (a_t + 2 * b_t + 2 * c_t + d_t)
         if not v[k + 1] > stall or not math.isfinite(theta[k + 1]):
