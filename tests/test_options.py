@@ -42,6 +42,7 @@ def test_the_options_name_what_the_physics_implements():
         ({"max_degree": 0}, "max_degree"),
         ({"area_monotone": "yes"}, "area_monotone"),
         ({"blend_below": 1.0}, "blend_below"),
+        ({"blend_below": 5e-5}, "blend_below"),  # its slope's probe would be below 0
         ({"max_area_start": 0.0}, "max_area_start"),
         ({"grid": [0.0, 0.5, 0.4, 1.0]}, "grid"),
         ({"grid": [0.1, 1.0]}, "grid"),

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from parashock.conditions import Conditions
-from parashock.exceptions import ExtractionError
+from parashock.exceptions import ExtractionError, OptionsError
 from parashock.extraction.forcefit import fit_force
 from parashock.extraction.velocity import impulse_velocity, reference_load_velocity
 from parashock.options import ModelOptions
@@ -98,13 +98,11 @@ def test_a_load_stopped_by_the_force_names_the_impulse_and_the_momentum(fit):
     assert "m_l v_s: 1400 N s" in message
 
 
-def test_load_equation_on_realistic_records_equals_solve_ivp(monkeypatch):
-    # the velocity of real-shaped records (force fits of degree up to ~20, measured
-    # area functions, long horizontal fills): the fixed RK4 steps against DOP853 at
-    # rtol 1e-13, within 1e-9 relative in v and 1e-9 rad in theta
+def _spied_calls(monkeypatch, records):
+    """The load-equation calls (arguments and result) of the records' paper steps,
+    the reefed stages' open-canopy tails among them."""
     import parashock as ps
-    from parashock.data import find_dataset
-    from parashock.extraction import steps
+    from parashock.extraction import staged, steps
 
     calls = []
 
@@ -114,19 +112,77 @@ def test_load_equation_on_realistic_records_equals_solve_ivp(monkeypatch):
         return vel
 
     monkeypatch.setattr(steps, "impulse_velocity", spy)
-    records = ps.read_dataset(find_dataset("usaf-realistic")).records
-    synthetic = ps.read_dataset(find_dataset("usaf-synthetic")).records
-    for record in records[::6] + synthetic[::9]:
+    monkeypatch.setattr(staged, "impulse_velocity", spy)
+    for record in records:
         ps.extract(record, method="paper")
-    assert len(calls) == len(records[::6]) + len(synthetic[::9])
-    free = 0
-    for (T, force_fit, c), kwargs, vel in calls:
+    return calls
+
+
+def _reference(call, **kwargs):
+    (T, force_fit, c), given, _ = call
+    return reference_load_velocity(
+        T,
+        force_fit,
+        c,
+        filling_time=given["filling_time"],
+        area=given["area"],
+        options=given["options"],
+        **kwargs,
+    )
+
+
+def test_load_equation_on_realistic_records_equals_solve_ivp(monkeypatch):
+    # the velocity of real-shaped records (force fits of degree up to ~20, measured
+    # area functions, long horizontal fills, a reefed test's stages and their
+    # open-canopy tails past T = 1): the fixed RK4 steps against DOP853 at rtol
+    # 1e-13, within 1e-9 relative in v and 1e-9 rad in theta (1.3e-10 measured)
+    import parashock as ps
+    from parashock.data import find_dataset
+
+    records = ps.read_dataset(find_dataset("usaf-realistic")).records[::6]
+    records += ps.read_dataset(find_dataset("usaf-synthetic")).records[::9]
+    reefed = ps.read_dataset(find_dataset("usaf-reefed")).records[3:4]  # two stages
+    calls = _spied_calls(monkeypatch, records + reefed)
+    assert len(calls) > len(records) + 2  # a reefed record: its stages and tails
+    free = past_fill = 0
+    for call in calls:
+        (T, _, c), _, vel = call
         free += c.trajectory == "free"
-        tf = kwargs["filling_time"]
-        ref = reference_load_velocity(
-            T, force_fit, c, filling_time=tf, area=kwargs["area"], options=kwargs["options"]
+        past_fill += T[-1] > 1 or call[1]["area"][0](0.5) == 1.0
+        ref = _reference(call)
+        np.testing.assert_allclose(vel.velocity, ref.velocity, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(
+            vel.trajectory_angle, ref.trajectory_angle, rtol=0, atol=1e-9
         )
-        v, theta = ref.velocity, ref.trajectory_angle
-        np.testing.assert_allclose(vel.velocity, v, rtol=1e-9, atol=0)
-        np.testing.assert_allclose(vel.trajectory_angle, theta, rtol=0, atol=1e-9)
     assert free >= 5  # the trajectory-angle equation is exercised
+    assert past_fill >= 1  # and the open canopy's (a = 1)
+
+
+def test_load_equation_error_falls_as_the_fourth_power_of_the_step(monkeypatch):
+    # RK4's order: at steps of 1/256 and 1/512 (large enough for the error to stand
+    # well above the reference's 1e-13; on a grid of 0.01 they take 3 and 6 steps an
+    # interval) halving the step divides the error by 2^4 = 16, within the 10-24 a
+    # smooth problem's higher terms leave (15.9 measured)
+    import parashock as ps
+    from parashock.data import find_dataset
+
+    record = ps.read_dataset(find_dataset("usaf-synthetic")).records[0]
+    call = _spied_calls(monkeypatch, [record])[0]
+    (T, force_fit, c), given, _ = call
+    ref = _reference(call).velocity
+    errors = []
+    for step in (1 / 256, 1 / 512):
+        v = impulse_velocity(T, force_fit, c, **given, step=step).velocity
+        errors.append(np.max(np.abs(v / ref - 1)))
+    assert errors[1] > 1e-9
+    assert 10 < errors[0] / errors[1] < 24, errors
+
+
+def test_load_equation_refuses_a_bad_grid_or_step(fit):
+    with pytest.raises(OptionsError, match="increasing from 0"):
+        impulse_velocity(np.linspace(0.5, 1, 6), fit, conditions())
+    for step in (0.0, -1e-3, math.nan, math.inf):
+        with pytest.raises(OptionsError, match="step"):
+            impulse_velocity(T, fit, conditions(), step=step)
+    with pytest.warns(DeprecationWarning, match="rtol is ignored"):
+        impulse_velocity(T, fit, conditions(), rtol=1e-11)

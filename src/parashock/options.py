@@ -269,7 +269,8 @@ class ExtractionOptions:
     area_monotone : {"auto", True, False}, optional
         Monotone constraint of the area fit.
     blend_below : float, optional
-        T_b: below it phi is replaced by the blend to phi(0) = 1 (0 disables). [-]
+        T_b: below it phi is replaced by the blend to phi(0) = 1 (0 disables; else
+        at least 0.001). [-]
     max_area_start : float, optional
         Latest T of the first area sample (or a frame and a half, if later). [-]
     method : {"paper", "joint"}, optional
@@ -336,9 +337,11 @@ class ExtractionOptions:
                 "area_monotone: expected 'auto', True or False, found "
                 f"{self.area_monotone!r}"
             )
-        if not (isinstance(self.blend_below, int | float) and 0 <= self.blend_below < 1):
+        blend = self.blend_below
+        if not (isinstance(blend, int | float) and (blend == 0 or 1e-3 <= blend < 1)):
+            # phi's slope at T_b is read 1e-4 either side of it, within the fill
             raise OptionsError(
-                f"blend_below: expected 0 <= T_b < 1, found {self.blend_below!r}"
+                f"blend_below: expected 0 (no blend) or 0.001 <= T_b < 1, found {blend!r}"
             )
         if not (isinstance(self.max_area_start, int | float) and self.max_area_start > 0):
             raise OptionsError(

@@ -249,10 +249,10 @@ _LEADING_NUMBER = re.compile(rf"\s*({NUMBER_PATTERN})")
 def split_number(text: str) -> tuple[str, str] | None:
     r"""``(number, rest)`` of a text that starts with a number, ``rest`` stripped.
 
-    ``None`` when the text does not start with a number, or when what follows it
-    runs over a line break (``"12 lbf"`` is ``("12", "lbf")``; ``"12"`` is
-    ``("12", "")``). Linear in the length of the text, unlike a regular expression
-    with a lazy middle and a trailing ``\s*$``.
+    ``None`` when the text does not start with a number, or when what follows it,
+    stripped, holds a line break (``"12 lbf"`` is ``("12", "lbf")``, and so is
+    ``"12\nlbf"``; ``"12"`` is ``("12", "")``). Linear in the length of the text,
+    unlike a regular expression with a lazy middle and a trailing ``\s*$``.
     """
     match = _LEADING_NUMBER.match(text)
     if match is None:

@@ -14,6 +14,8 @@ gravity adds over 100 ft/s, which the paper's form misses.
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +61,7 @@ def impulse_velocity(
     area=None,
     options: ModelOptions | None = None,
     step: float | None = None,
+    rtol: float | None = None,
 ) -> VelocityHistory:
     """System velocity from the fitted force, Eq. 7 or the load's equation of motion.
 
@@ -84,6 +87,9 @@ def impulse_velocity(
     step : float, optional
         Longest T-step of the load equation's RK4 integration (default
         :data:`LOAD_STEP`). [-]
+    rtol : float, optional
+        Deprecated and ignored: the tolerance of the adaptive integration the RK4
+        steps replaced (:func:`reference_load_velocity` has it).
 
     Returns
     -------
@@ -97,6 +103,18 @@ def impulse_velocity(
     """
     options = options or ModelOptions()
     grid = np.asarray(T, dtype=float)
+    if not (grid.ndim == 1 and grid.size and grid[0] == 0 and np.all(np.diff(grid) >= 0)):
+        raise OptionsError("T: expected a grid of dimensionless time increasing from 0")
+    if rtol is not None:
+        warnings.warn(
+            "impulse_velocity: rtol is ignored (the load's equation takes fixed RK4 "
+            "steps, set by step)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+    step = LOAD_STEP if step is None else step
+    if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
+        raise OptionsError(f"step: expected a positive T-step, found {step!r}")
     tf = conditions.filling_time if filling_time is None else filling_time
     if tf is None:
         raise ExtractionError("the velocity from the impulse needs the filling time t_f")
@@ -105,7 +123,6 @@ def impulse_velocity(
     if method != "load_equation":
         raise OptionsError(f"method: expected one of {VELOCITY_METHODS}, found {method!r}")
     terms = _load_equation(force_fit, conditions, tf, area, options)
-    step = step or LOAD_STEP
     return _integrate_load_equation(terms, grid, force_fit, conditions, tf, step)
 
 
@@ -124,8 +141,9 @@ LOAD_STEP = 1.0 / 8192
 The terms that depend on T alone (the force fit, the area function and the canopy
 masses) are evaluated at every step's start, middle and end at once; the steps end
 on every grid point and at T_0 and T = 1, where the trajectory-angle equation
-changes. Against ``solve_ivp`` (DOP853 at rtol 1e-13) the velocity agrees to better
-than 1e-10 relative on the shipped records (tests/test_velocity.py)."""
+changes. Against ``solve_ivp`` (DOP853 at rtol 1e-13) the velocity agrees to 1.3e-10
+relative on the shipped records (tests/test_velocity.py: within 1e-9); the error
+falls as step^4 (2.9e-8 at 1/2048, 4.2e-6 at 1/512)."""
 
 
 def _load_equation(force_fit, conditions, tf, area, options):
@@ -206,7 +224,13 @@ def _integrate_load_equation(terms, grid, force_fit, conditions, tf, step):
         1e-6 * conditions.snatch_velocity,
     )
     if stalled >= 0:
-        raise ExtractionError(_stall_message(float(hi[stalled]), force_fit, conditions, tf))
+        where = float(hi[stalled])
+        if not (np.isfinite(force[stalled]).all() and np.isfinite(turning[stalled]).all()):
+            raise ExtractionError(
+                f"the load's equation is not finite at T = {where:.3g}: the force fit or "
+                "the area function is not finite there"
+            )
+        raise ExtractionError(_stall_message(where, force_fit, conditions, tf))
     ends = np.concatenate([[0], np.cumsum(counts)])
     on = ends[np.searchsorted(nodes, grid)]
     return VelocityHistory(grid, v[on], theta[on], "load_equation")
@@ -247,6 +271,10 @@ def reference_load_velocity(
             factor = m_sys / (m_sys + float(m_i[0]) + float(m_a[0]))
         return [tf * dv, -tf * factor * g * np.sin(theta) / v]
 
+    def stalled(t, y, above):
+        return y[0] - 1e-6 * c.snatch_velocity
+
+    stalled.terminal = True
     out = np.empty((2, grid.size))
     y = [c.snatch_velocity, c.trajectory_angle]
     end = float(grid[-1])
@@ -260,12 +288,15 @@ def reference_load_velocity(
             rtol=rtol,
             atol=[rtol * c.snatch_velocity, rtol],
             dense_output=True,
+            events=stalled,
             args=(lo >= t0,),
         )
-        if sol.status == -1:
-            raise ExtractionError(f"the reference integration failed: {sol.message}")
+        if sol.status == -1 or sol.t_events[0].size:
+            where = sol.t_events[0][0] if sol.t_events[0].size else hi
+            raise ExtractionError(_stall_message(where, force_fit, c, tf))
         inside = (grid >= lo) & (grid <= hi)
-        out[:, inside] = sol.sol(grid[inside])
+        if inside.any():
+            out[:, inside] = sol.sol(grid[inside])
         y = sol.y[:, -1]
     return VelocityHistory(grid, out[0], out[1], "load_equation")
 
