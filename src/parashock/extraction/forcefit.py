@@ -15,7 +15,6 @@ import numpy as np
 from numpy.polynomial import Chebyshev
 from numpy.polynomial.chebyshev import chebvander
 
-from parashock.blasthreads import one_blas_thread
 from parashock.exceptions import ExtractionError, FitError, OptionsError
 from parashock.options import DEGREE_CRITERIA
 
@@ -160,7 +159,6 @@ def _rms(poly: Chebyshev, T, F) -> float:
     return float(np.sqrt(total / T.size))
 
 
-@one_blas_thread
 def fit_force(
     T,
     force,

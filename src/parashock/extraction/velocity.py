@@ -122,8 +122,7 @@ def impulse_velocity(
         return _paper_eq7_velocity(grid, force_fit, conditions, tf)
     if method != "load_equation":
         raise OptionsError(f"method: expected one of {VELOCITY_METHODS}, found {method!r}")
-    terms = _load_equation(force_fit, conditions, tf, area, options)
-    return _integrate_load_equation(terms, grid, force_fit, conditions, tf, step)
+    return _integrate_load_equation(grid, force_fit, conditions, tf, area, options, step)
 
 
 def _paper_eq7_velocity(grid, force_fit, conditions, tf) -> VelocityHistory:
@@ -146,71 +145,88 @@ relative on the shipped records (tests/test_velocity.py: within 1e-9); the error
 falls as step^4 (2.9e-8 at 1/2048, 4.2e-6 at 1/512)."""
 
 
-def _load_equation(force_fit, conditions, tf, area, options):
-    """The load's equation m_l dv/dt = m_l g cos(theta) - F - D_l, as coefficients.
+STALL_FRACTION = 1e-6
+"""The load counts as stopped below this fraction of v_s. [-]"""
+
+
+@dataclass(frozen=True)
+class _Load:
+    """The load's constants for its equation of motion (both integrations)."""
+
+    cases: Cases
+    gravity: float  # g [m/s^2]
+    initial_phase_end: float  # T_0 [-]
+    system_mass: float  # m_sys [kg]
+    free: bool
+
+    @classmethod
+    def of(cls, conditions, tf, options) -> _Load:
+        cases = Cases.from_conditions([conditions], options)
+        return cls(
+            cases,
+            float(cases.gravity[0]),
+            float(initial_phase_end(cases, tf)[0]),
+            float(cases.system_mass[0]),
+            conditions.trajectory == "free",
+        )
+
+
+def _values(function, T) -> np.ndarray:
+    """``function(T)`` as floats of T's shape (a function may return a scalar)."""
+    return np.broadcast_to(np.asarray(function(T), dtype=float), T.shape)
+
+
+def _turning(load: _Load, T, phase: int, area) -> np.ndarray:
+    """f(T) of dtheta/dT = -t_f g f sin(theta) / v in a phase of the fill.
+
+    f = 0 for a fixed trajectory; 1 below T_0 (phase 0, Eq. 14; throughout without
+    the area function); m_sys / m_T above it, with m_T from the measured area up to
+    T = 1 (phase 1, Eq. 3) and from the open canopy (a = 1) after (phase 2).
+    """
+    if not load.free:
+        return np.zeros(T.shape)
+    if area is None or phase == 0:
+        return np.ones(T.shape)
+    if phase == 1:
+        a, rate = np.clip(_values(area[0], T), 0, 1), _values(area[1], T)
+    else:
+        a, rate = np.ones(T.shape), np.zeros(T.shape)
+    m_i, m_a, _ = mass_terms(load.cases, T, a, rate, inflating=True)
+    return load.system_mass / (load.system_mass + m_i + m_a)
+
+
+def _integrate_load_equation(grid, force_fit, conditions, tf, area, options, step):
+    """The load's equation m_l dv/dt = m_l g cos(theta) - F - D_l by RK4 steps.
 
     In T, with y = (v, theta)::
 
         dv/dT     = t_f (g cos(theta) - F(T)/m_l - (rho C_D S_l / 2 m_l) v^2)
-        dtheta/dT = -t_f g f(T) sin(theta) / v
+        dtheta/dT = -t_f g f(T) sin(theta) / v                    (f: _turning)
 
-    with f = 1 below T_0 (Eq. 14; throughout without the area function) and
-    f = m_sys / m_T above it (Eq. 3, m_T from the measured area), and f = 0 for a
-    fixed trajectory.
+    The steps, of at most ``step`` in T, end on every grid point and on T_0 and
+    T = 1; each takes its phase from its middle (one-sided at those breaks).
     """
-    cases = Cases.from_conditions([conditions], options)
-    g = float(cases.gravity[0])
-    t0 = float(initial_phase_end(cases, tf)[0])
-    m_l = conditions.suspended_mass
-    m_sys = float(cases.system_mass[0])
-    free = conditions.trajectory == "free"
-
-    def force(T):
-        return np.broadcast_to(np.asarray(force_fit(T), dtype=float), T.shape)
-
-    def turning(T, phase):
-        """f(T) of the step's phase: 0 below T_0, 1 up to T = 1, 2 above."""
-        if not free:
-            return np.zeros(T.shape)
-        if area is None or phase == 0:
-            return np.ones(T.shape)
-        if phase == 1:
-            a = np.clip(np.broadcast_to(np.asarray(area[0](T), dtype=float), T.shape), 0, 1)
-            rate = np.broadcast_to(np.asarray(area[1](T), dtype=float), T.shape)
-        else:
-            a, rate = np.ones(T.shape), np.zeros(T.shape)
-        m_i, m_a, _ = mass_terms(cases, T, a, rate, inflating=True)
-        return m_sys / (m_sys + m_i + m_a)
-
-    return {
-        "gravity": tf * g,
-        "drag": tf * 0.5 * conditions.air_density * conditions.load_drag_area / m_l,
-        "force": lambda T: tf * force(T) / m_l,
-        "turning": lambda T, phase: tf * g * turning(T, phase),
-        "initial_phase_end": t0,
-    }
-
-
-def _integrate_load_equation(terms, grid, force_fit, conditions, tf, step):
-    """Integrate the load's equation by RK4 steps of at most ``step`` in T."""
-    t0 = terms["initial_phase_end"]
+    load = _Load.of(conditions, tf, options)
+    t0 = load.initial_phase_end
     end = float(grid[-1])
     nodes = np.unique(np.concatenate([grid, [b for b in (t0, 1.0) if 0 < b < end]]))
     counts = np.maximum(np.ceil(np.diff(nodes) / step).astype(int), 1)
-    lo = np.repeat(nodes[:-1], counts)
+    ends = np.concatenate([[0], np.cumsum(counts)])  # each node's step index
     h = np.repeat(np.diff(nodes) / counts, counts)
-    lo = lo + h * (np.arange(h.size) - np.repeat(np.cumsum(counts) - counts, counts))
+    within = np.arange(h.size) - np.repeat(ends[:-1], counts)  # index in its interval
+    lo = np.repeat(nodes[:-1], counts) + h * within
     mid, hi = lo + h / 2, lo + h
-    hi[np.cumsum(counts) - 1] = nodes[1:]  # each interval ends on its node exactly
-    # the phase of each step by its middle: one-sided at T_0 and T = 1
+    hi[ends[1:] - 1] = nodes[1:]  # each interval ends on its node exactly
     phase = np.where(mid < t0, 0, np.where(mid <= 1.0, 1, 2))
     at = np.stack([lo, mid, hi], axis=1)
-    force = terms["force"](at.ravel()).reshape(at.shape)
+    m_l = conditions.suspended_mass
+    force = tf * _values(force_fit, at.ravel()).reshape(at.shape) / m_l
     turning = np.empty(at.shape)
     for p in (0, 1, 2):
         rows = phase == p
         if rows.any():
-            turning[rows] = terms["turning"](at[rows].ravel(), p).reshape(-1, 3)
+            f = _turning(load, at[rows].ravel(), p, area).reshape(-1, 3)
+            turning[rows] = tf * load.gravity * f
     from parashock.extraction.loadmotion import load_steps
 
     v, theta, stalled = load_steps(
@@ -219,9 +235,9 @@ def _integrate_load_equation(terms, grid, force_fit, conditions, tf, step):
         h,
         force,
         turning,
-        float(terms["gravity"]),
-        float(terms["drag"]),
-        1e-6 * conditions.snatch_velocity,
+        tf * load.gravity,
+        tf * 0.5 * conditions.air_density * conditions.load_drag_area / m_l,
+        STALL_FRACTION * conditions.snatch_velocity,
     )
     if stalled >= 0:
         where = float(hi[stalled])
@@ -231,7 +247,6 @@ def _integrate_load_equation(terms, grid, force_fit, conditions, tf, step):
                 "the area function is not finite there"
             )
         raise ExtractionError(_stall_message(where, force_fit, conditions, tf))
-    ends = np.concatenate([[0], np.cumsum(counts)])
     on = ends[np.searchsorted(nodes, grid)]
     return VelocityHistory(grid, v[on], theta[on], "load_equation")
 
@@ -256,23 +271,26 @@ def reference_load_velocity(
     options = options or ModelOptions()
     grid = np.asarray(T, dtype=float)
     c, tf = conditions, filling_time
-    cases = Cases.from_conditions([c], options)
-    g, m_sys = float(cases.gravity[0]), float(cases.system_mass[0])
-    t0 = float(initial_phase_end(cases, tf)[0])
+    load = _Load.of(c, tf, options)
+    g, t0 = load.gravity, load.initial_phase_end
+
+    m_sys = load.system_mass
     q = 0.5 * c.air_density * c.load_drag_area
 
+    # the right-hand side at one T at a time, written out on its own (not from the
+    # RK4 path's vectorised terms), so that the two are independent
     def rhs(t, y, above):
         v, theta = y
         dv = g * np.cos(theta) - (float(force_fit(t)) + q * v * v) / c.suspended_mass
-        factor = 1.0 if c.trajectory == "free" else 0.0
+        factor = 1.0 if load.free else 0.0
         if above and factor and area is not None:
             a, rate = (min(float(area[0](t)), 1.0), float(area[1](t))) if t <= 1 else (1, 0)
-            m_i, m_a, _ = mass_terms(cases, t, max(a, 0.0), rate, inflating=True)
+            m_i, m_a, _ = mass_terms(load.cases, t, max(a, 0.0), rate, inflating=True)
             factor = m_sys / (m_sys + float(m_i[0]) + float(m_a[0]))
         return [tf * dv, -tf * factor * g * np.sin(theta) / v]
 
     def stalled(t, y, above):
-        return y[0] - 1e-6 * c.snatch_velocity
+        return y[0] - STALL_FRACTION * c.snatch_velocity
 
     stalled.terminal = True
     out = np.empty((2, grid.size))
