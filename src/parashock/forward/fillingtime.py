@@ -79,8 +79,10 @@ class FillingTimeChunk(ChunkIntegrator):
         """t_f of every case: safeguarded secant iteration on the continuity condition.
 
         The iteration stops when the next secant step is below ``tol`` relative
-        (superlinear convergence: the step bounds the error of the point it leads to)
-        and the residual below :data:`ROOT_RESIDUAL`, and takes that point. With
+        (superlinear convergence: the step bounds the error of the point it starts
+        from) and the residual below :data:`ROOT_RESIDUAL`, and takes the point just
+        evaluated, so that the run at t_f is a pass already made (the compiled kernel
+        keeps its node states and does not integrate it again). With
         ``search_steps`` below ``steps`` it runs in two phases: a search at
         ``search_steps`` RK4 steps per table interval, to :data:`SEARCH_TOLERANCE`,
         whose root lies within the coarse steps' discretisation error of the fine one
@@ -193,10 +195,9 @@ class FillingTimeChunk(ChunkIntegrator):
             near = live & ~exact & (np.abs(rb) <= ROOT_RESIDUAL)
             small = near & (np.abs(xn - xb) <= tol * xb)
             narrow = near & ~small & bracketed & (hi - lo <= tol * xb)
-            tf = np.where(
-                exact, xb, np.where(small, xn, np.where(narrow, 0.5 * (lo + hi), tf))
-            )
+            # t_f is then xb, the point just evaluated (within tol of the root)
             converged = exact | small | narrow
+            tf = np.where(converged, xb, tf)
             slope = np.where(converged, pair_slope, slope)
             done |= converged
             xa, ra = np.where(done, xa, xb), np.where(done, ra, rb)

@@ -309,8 +309,10 @@ def secant_step(xa, ra, xb, rb, lo, hi, tol):
     inside the bracket, else its geometric middle, else halving or doubling), and
     whether the iteration has converged: a residual at round-off, a step below
     ``tol`` relative, or a bracket narrower than that, the last two only with the
-    residual below ``ROOT_RESIDUAL``. Returns ``(converged, t_f,
-    next, lo, hi)``. [s]
+    residual below ``ROOT_RESIDUAL``. The converged t_f is xb, the point just
+    evaluated (within ``tol`` of the root: the step to the next point, or the
+    bracket it ends, is that small), so that the run at t_f is the pass already
+    made. Returns ``(converged, t_f, next, lo, hi)``. [s]
     """
     if rb < 0:
         lo = max(lo, xb)
@@ -330,9 +332,9 @@ def secant_step(xa, ra, xb, rb, lo, hi, tol):
     if not abs(rb) <= ROOT_RESIDUAL:
         return False, math.nan, xn, lo, hi  # a jump (a stall), not a root
     if abs(xn - xb) <= tol * xb:
-        return True, xn, xn, lo, hi
+        return True, xb, xn, lo, hi
     if bracketed and hi - lo <= tol * xb:
-        return True, 0.5 * (lo + hi), xn, lo, hi
+        return True, xb, xn, lo, hi
     return False, math.nan, xn, lo, hi
 
 

@@ -85,7 +85,8 @@ def _solve_block(
     grid, area, rate, inflow = tab
     t0 = opt[6]
     continuity = opt[0] > 0.5
-    ns, ts, ms, store, work, open_tabs, open_terms = space
+    ns, ts, ms, store, work, open_tabs, open_terms, kept0, kept1, ends = space
+    kept = (kept0, kept1, ends)
     segs = residual_segments(
         cases, opt, tab, steps, ns[0], ns[1], ts[0], ts[1], ms[0], ms[1]
     )
@@ -99,6 +100,7 @@ def _solve_block(
     m2 = open_terms
     known_lane_terms(KINDS[OPEN], n2, c2, tabs2, cases, opt, m2)
     tf = imposed.copy()
+    reuse = np.zeros(lanes, dtype=np.bool_)
     solving = False
     for lane in range(lanes):
         if tf[lane] != tf[lane]:
@@ -127,8 +129,16 @@ def _solve_block(
             search_evaluations,
             ns[5],
             ts[4],
+            kept,
+            reuse,
         )
-    # the final pass: every lane together (a failed lane's result is not used)
+    # the final pass: every lane together (a failed lane's result is not used);
+    # its filling segments are the last fine passes' where every lane converged
+    # (t_f is the point of its last pass: the same integration, kept)
+    reused = solving
+    for lane in range(lanes):
+        if codes[lane] == 0 and not reuse[lane]:
+            reused = False
     run = np.empty(lanes)
     for lane in range(lanes):
         run[lane] = tf[lane] if codes[lane] == 0 else 1.0
@@ -156,9 +166,18 @@ def _solve_block(
             for lane in range(lanes):
                 y[2, lane] = cases[lane, _DPMAX]
         theta0 = y[1].copy()
-        lane_integrate(kind, nodes, count, terms, tabs, cases, opt, run, y, stalled, store)
+        seg = store
+        if reused and ((kind == INITIAL and t0 > 0.0) or (kind == INFLATION and t0 < 1.0)):
+            seg = kept0 if kind == INITIAL else kept1
+            for lane in range(lanes):
+                for q in range(3):
+                    y[q, lane] = ends[kind, q, lane]
+        else:
+            lane_integrate(
+                kind, nodes, count, terms, tabs, cases, opt, run, y, stalled, seg
+            )
         lane_node_dynamics(
-            kind, nodes, count, store, terms, tabs, cases, opt, run, theta0, work
+            kind, nodes, count, seg, terms, tabs, cases, opt, run, theta0, work
         )
         if kind == INFLATION:
             v_fill = y[0].copy()
@@ -178,19 +197,18 @@ def _solve_block(
                 lo, hi = max(k - 1, 0), min(k + 2, count)
                 for j in range(count):
                     states[1, j] = 0.0
+            used = 8 if with_history else 5  # a, m_i and m_a only for the history
             for j in range(count):
-                states[0, j] = store[0, j, lane]
-                states[2, j] = store[3, j, lane]
-                for q in range(8):
+                states[0, j] = seg[0, j, lane]
+                states[2, j] = seg[3, j, lane]
+                for q in range(used):
                     own[q, j] = work[q, j, lane]
             for j in range(lo, hi):
-                u = store[1, j, lane]
-                w = store[2, j, lane]
+                u = seg[1, j, lane]
+                w = seg[2, j, lane]
                 states[1, j] = math.atan2(u, w) if free else theta0[lane]
             for j in range(count):
-                if not (
-                    math.isfinite(store[1, j, lane]) and math.isfinite(store[2, j, lane])
-                ):
+                if not (math.isfinite(seg[1, j, lane]) and math.isfinite(seg[2, j, lane])):
                     states[1, j] = math.nan  # theta of a non-finite velocity
             rows[lane] = finish_segment(
                 kind,
@@ -278,6 +296,9 @@ def solve_cases(
             spaces[4][slot],
             spaces[5][slot],
             spaces[6][slot],
+            spaces[7][slot],
+            spaces[8][slot],
+            spaces[9][slot],
         )
         for b in range(slot, blocks, slots):
             lo = b * LANES
@@ -320,7 +341,9 @@ def new_workspace(slots, knots, kmax):
     the filling segments, the search's and the first guesses', and known terms
     (4, 4, 2N, LANES) of the first four, N = ``knots`` (a segment up to T = 1);
     node states (4, K, LANES) and dynamics (8, K, LANES) and the open canopy's
-    tables and terms, K = ``kmax`` (a long ``end_time`` takes many). Reused by
+    tables and terms, K = ``kmax`` (a long ``end_time`` takes many); the fine
+    passes' node states (2 x (4, N, LANES)) and segment ends (2, 3, LANES), which
+    the final pass takes over (:func:`~parashock.forward.kernel_filling._pass`). Reused by
     every block of its slot, so that blocks allocate no large array: one allocated
     and freed a block returns its pages to the system each time, and touching them
     again (page faults, zeroing) cost a third of a prescribed-area solve.
@@ -333,6 +356,9 @@ def new_workspace(slots, knots, kmax):
         np.empty((slots, 8, kmax, LANES)),
         np.empty((slots, 3, 2 * kmax, LANES)),
         np.empty((slots, 4, 2 * kmax, LANES)),
+        np.empty((slots, 4, knots, LANES)),
+        np.empty((slots, 4, knots, LANES)),
+        np.empty((slots, 2, 3, LANES)),
     )
 
 

@@ -31,24 +31,47 @@ _VS, _D0, _TH0, _DPMAX, _FILL0, _GAIN = 3, 4, 7, 12, 15, 16
 
 
 @njit(cache=True, error_model="numpy")
-def _residuals(x, active, cases, opt, segs, stalled, y, r, hopeless):
-    """The continuity condition of every active lane at t_f = x (a lane pass).
+def _gathered(table, stages, idx):
+    """The lanes ``idx`` of a lane table (q, S, lanes), its first ``stages`` stages."""
+    out = np.empty((table.shape[0], stages, idx.size))
+    for q in range(table.shape[0]):
+        for s in range(stages):
+            for k in range(idx.size):
+                out[q, s, k] = table[q, s, idx[k]]
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _pass(x, cases, opt, segs, stalled, y, r, hopeless, kept):
+    """The continuity condition of every lane at t_f = x (one lane pass).
 
     ``segs`` is ``(nodes_0, count_0, terms_0, tabs_0, nodes_1, ...)`` of the initial
-    and the inflation segment; ``r`` and ``hopeless`` are written per lane.
+    and the inflation segment; ``r`` and ``hopeless`` are written per lane. ``kept``
+    is ``(states_0, states_1, ends)``: the node states (4, K, lanes) of each segment
+    and the states (v, theta, fill) at their ends (2, 3, lanes), written when
+    ``ends`` has lanes (the fine passes, whose last is the run's).
     """
     lanes = cases.shape[0]
     n0, c0, m0, t0_, n1, c1, m1, t1_, lo0, hi0, lo1, hi1 = segs
-    empty = np.empty((4, 0, lanes))
+    s0, s1, ends = kept
+    saving = ends.shape[2] > 0
     for lane in range(lanes):
         y[0, lane] = cases[lane, _VS]
         y[1, lane] = cases[lane, _TH0]
         y[2, lane] = cases[lane, _FILL0]
         stalled[lane] = math.inf
     if hi0 > lo0:
-        lane_integrate(KINDS[INITIAL], n0, c0, m0, t0_, cases, opt, x, y, stalled, empty)
+        lane_integrate(KINDS[INITIAL], n0, c0, m0, t0_, cases, opt, x, y, stalled, s0)
+    if saving:
+        for lane in range(lanes):
+            for q in range(3):
+                ends[0, q, lane] = y[q, lane]
     if hi1 > lo1:
-        lane_integrate(KINDS[INFLATION], n1, c1, m1, t1_, cases, opt, x, y, stalled, empty)
+        lane_integrate(KINDS[INFLATION], n1, c1, m1, t1_, cases, opt, x, y, stalled, s1)
+    if saving:
+        for lane in range(lanes):
+            for q in range(3):
+                ends[1, q, lane] = y[q, lane]
     for lane in range(lanes):
         if opt[0] > 0.5:
             value = y[2, lane] / cases[lane, _DPMAX] - 1.0
@@ -62,6 +85,69 @@ def _residuals(x, active, cases, opt, segs, stalled, y, r, hopeless):
         else:
             r[lane] = value
             hopeless[lane] = False
+
+
+@njit(cache=True, error_model="numpy")
+def _residuals(x, active, cases, opt, segs, stalled, y, r, hopeless, kept):
+    """The continuity condition of the active lanes at t_f = x (a lane pass).
+
+    Once some lanes have finished, the active ones are gathered into a block of
+    their own and integrated alone: a block's iteration takes as many passes as its
+    slowest lane, and integrating the finished lanes along (two in five of a
+    search's lane passes) would be work thrown away. A lane's arithmetic is its own
+    wherever it sits in the block, so the gathering changes no result. ``r`` and
+    ``hopeless`` are written for the active lanes, and ``kept`` (:func:`_pass`) for
+    them when it is kept.
+    """
+    lanes = cases.shape[0]
+    idx = np.nonzero(active)[0]
+    n = idx.size
+    if n == lanes:
+        _pass(x, cases, opt, segs, stalled, y, r, hopeless, kept)
+        return
+    if n == 0:
+        return
+    n0, c0, m0, t0_, n1, c1, m1, t1_, lo0, hi0, lo1, hi1 = segs
+    known = opt[0] < 0.5
+    s0 = min(2 * c0, t0_.shape[1])
+    s1 = min(2 * c1, t1_.shape[1])
+    sub = (
+        n0,
+        c0,
+        _gathered(m0, s0 if known else 0, idx),
+        _gathered(t0_, s0, idx),
+        n1,
+        c1,
+        _gathered(m1, s1 if known else 0, idx),
+        _gathered(t1_, s1, idx),
+        lo0,
+        hi0,
+        lo1,
+        hi1,
+    )
+    rs = np.empty(n)
+    hs = np.empty(n, dtype=np.bool_)
+    k0, k1, ends = kept
+    saving = ends.shape[2] > 0
+    own = (
+        np.empty((4, c0 if saving else 0, n)),
+        np.empty((4, c1 if saving else 0, n)),
+        np.empty((2, 3, n if saving else 0)),
+    )
+    _pass(x[idx], cases[idx], opt, sub, np.empty(n), np.empty((3, n)), rs, hs, own)
+    for k in range(n):
+        lane = idx[k]
+        r[lane] = rs[k]
+        hopeless[lane] = hs[k]
+        if saving:
+            for q in range(4):
+                for j in range(c0):
+                    k0[q, j, lane] = own[0][q, j, k]
+                for j in range(c1):
+                    k1[q, j, lane] = own[1][q, j, k]
+            for q in range(3):
+                ends[0, q, lane] = own[2][0, q, k]
+                ends[1, q, lane] = own[2][1, q, k]
 
 
 @njit(cache=True, error_model="numpy")
@@ -101,28 +187,29 @@ def _lane_starts(cases, opt, tab, steps, guess, nodes, tabs, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_residuals(x0, cases, opt, segs):
+def _first_residuals(x0, cases, opt, segs, kept):
     """Every lane's residual at x0 and whether its load stops before filling."""
     lanes = cases.shape[0]
     r0 = np.empty(lanes)
     hopeless = np.zeros(lanes, dtype=np.bool_)
     active = np.ones(lanes, dtype=np.bool_)
-    _residuals(
-        x0, active, cases, opt, segs, np.empty(lanes), np.empty((3, lanes)), r0, hopeless
-    )
+    stalled = np.empty(lanes)
+    y = np.empty((3, lanes))
+    _residuals(x0, active, cases, opt, segs, stalled, y, r0, hopeless, kept)
     return r0, hopeless
 
 
 @njit(cache=True, error_model="numpy")
 def _lane_secant(
     x0, r0, hopeless, x1, cases, opt, segs, tol, max_iterations, tf, codes, values,
-    evaluations, slope,
+    evaluations, slope, kept, reuse,
 ):  # fmt: skip
     """Every lane's safeguarded secant iteration from (x0, r0), a pass at a time.
 
     ``hopeless``: the lanes whose load stops before filling at x0; ``x1`` the second
     points (NaN: the model's). Writes each lane's t_f (or its failure code and
-    value), its evaluations and its last secant slope.
+    value), its evaluations and its last secant slope; ``reuse`` marks the lanes
+    that converged, whose ``kept`` states (:func:`_pass`) are then those at t_f.
     """
     lanes = cases.shape[0]
     y = np.empty((3, lanes))
@@ -145,7 +232,7 @@ def _lane_secant(
     for _ in range(max_iterations):
         if not active.any():
             break
-        _residuals(xb, active, cases, opt, segs, stalled, y, rb, hopeless)
+        _residuals(xb, active, cases, opt, segs, stalled, y, rb, hopeless, kept)
         for lane in range(lanes):
             if not active[lane]:
                 continue
@@ -162,6 +249,7 @@ def _lane_secant(
                 active[lane] = False
                 tf[lane] = t
                 slope[lane] = (r - ra[lane]) / (b - xa[lane])
+                reuse[lane] = True
             else:
                 xa[lane], ra[lane], xb[lane] = b, r, xn
     for lane in range(lanes):
@@ -188,14 +276,21 @@ def block_filling_times(
     search_evaluations,
     nodes,
     tabs,
+    kept,
+    reuse,
 ):
     """t_f of every lane by the scalar kernel's iteration, the lanes a pass at a time.
 
     With ``0 < search < steps`` a search at ``search`` steps an interval
     (``search_segs``) comes first, as :func:`~parashock.forward.kernel.filling_time`'s.
     ``nodes`` (K,) and ``tabs`` (3, 2K, lanes) are scratch for the first guesses.
+    The fine passes write ``kept`` (:func:`_pass`); ``reuse`` marks the lanes whose
+    kept states are those at their t_f.
     """
     lanes = cases.shape[0]
+    unkept = (np.empty((4, 0, lanes)), np.empty((4, 0, lanes)), np.empty((2, 3, 0)))
+    for lane in range(lanes):
+        reuse[lane] = False
     searched = np.full(lanes, math.nan)
     slope = np.full(lanes, math.nan)
     x0 = np.empty(lanes)
@@ -204,7 +299,7 @@ def block_filling_times(
         found = np.full(lanes, math.nan)
         found_codes = np.zeros(lanes, dtype=np.int64)
         found_values = np.full(lanes, math.nan)
-        r0, hopeless = _first_residuals(x0, cases, opt, search_segs)
+        r0, hopeless = _first_residuals(x0, cases, opt, search_segs, unkept)
         _lane_secant(
             x0,
             r0,
@@ -220,6 +315,8 @@ def block_filling_times(
             found_values,
             search_evaluations,
             slope,
+            unkept,
+            np.zeros(lanes, dtype=np.bool_),
         )
         for lane in range(lanes):
             if found_codes[lane] == 0:
@@ -234,14 +331,14 @@ def block_filling_times(
         if ok[lane]:
             x0[lane] = searched[lane]
     # the fine iteration's second points: a Newton step on the search's slope
-    r0, hopeless = _first_residuals(x0, cases, opt, segs)
+    r0, hopeless = _first_residuals(x0, cases, opt, segs, kept)
     x1 = np.full(lanes, math.nan)
     for lane in range(lanes):
         if ok[lane] and not hopeless[lane]:
             x1[lane] = newton_point(x0[lane], r0[lane], slope[lane])
     _lane_secant(
         x0, r0, hopeless, x1, cases, opt, segs, tol, max_iterations, tf, codes,
-        values, evaluations, np.empty(lanes),
+        values, evaluations, np.empty(lanes), kept, reuse,
     )  # fmt: skip
 
 

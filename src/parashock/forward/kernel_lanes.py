@@ -134,6 +134,11 @@ def known_lane_terms(kind, nodes, count, tabs, cases, opt, out):
             out[3, p, lane] = flow
 
 
+# rows of a lane pass's parameters (par) and state (st) in lane_integrate
+_SIN0, _COS0, _ALONG_U, _ALONG_W, _FREE_ROW, _FLOOR, _TF, _FILL_START = range(8)
+_U, _W, _FILL, _SPEED, _STALLED = range(5)
+
+
 @njit(**_JIT)
 def lane_integrate(kind, nodes, count, terms, tabs, cases, opt, tf, y, stalled, store):
     """RK4 in T over shared nodes for every lane (the scalar kernel's steps).
@@ -144,64 +149,59 @@ def lane_integrate(kind, nodes, count, terms, tabs, cases, opt, tf, y, stalled, 
     which a lane stopped; ``store`` (4, K, lanes), when large enough, the node
     states (v, u, w, fill). Every lane is integrated, a failed one too (its
     result is not used).
+
+    The steps read their lanes' parameters and states as rows of two small tables
+    (``par``, ``st``), not as separate arrays or views: each array handed to a step
+    or taken as a view is reference-counted (an atomic operation), which cost a
+    seventh of a continuity-mode solve.
     """
     lanes = cases.shape[0]
     keep = store.shape[1] >= count
-    u = y[0] * 0.0
-    w = y[0] * 0.0
-    fill = y[2].copy()
-    speed = y[0].copy()
-    sin0 = y[0] * 0.0
-    cos0 = y[0] * 0.0
-    along_u = y[0] * 0.0
-    along_w = y[0] * 0.0
-    free = np.zeros(lanes, dtype=np.bool_)
-    floor = y[0] * 0.0
+    par = np.empty((8, lanes))
+    st = np.empty((5, lanes))
     for lane in range(lanes):
-        sin0[lane] = math.sin(y[1, lane])
-        cos0[lane] = math.cos(y[1, lane])
-        u[lane] = y[0, lane] * sin0[lane]
-        w[lane] = y[0, lane] * cos0[lane]
-        along_u[lane], along_w[lane] = gravity_shares(cases[lane])
-        free[lane] = cases[lane, _FREE] > 0.5
-        floor[lane] = 1e-6 * cases[lane, _VS]
+        sin0 = math.sin(y[1, lane])
+        cos0 = math.cos(y[1, lane])
+        along_u, along_w = gravity_shares(cases[lane])
+        par[_SIN0, lane] = sin0
+        par[_COS0, lane] = cos0
+        par[_ALONG_U, lane] = along_u
+        par[_ALONG_W, lane] = along_w
+        par[_FREE_ROW, lane] = 1.0 if cases[lane, _FREE] > 0.5 else 0.0
+        par[_FLOOR, lane] = 1e-6 * cases[lane, _VS]
+        par[_TF, lane] = tf[lane]
+        par[_FILL_START, lane] = y[2, lane]
+        st[_U, lane] = y[0, lane] * sin0
+        st[_W, lane] = y[0, lane] * cos0
+        st[_FILL, lane] = y[2, lane]
+        st[_SPEED, lane] = y[0, lane]
+        st[_STALLED, lane] = stalled[lane]
         if keep:
             store[0, 0, lane] = y[0, lane]
-            store[1, 0, lane] = u[lane]
-            store[2, 0, lane] = w[lane]
+            store[1, 0, lane] = st[_U, lane]
+            store[2, 0, lane] = st[_W, lane]
             store[3, 0, lane] = y[2, lane]
-    params = (sin0, cos0, along_u, along_w, free, floor, tf, y[2].copy())
     known = kind == OPEN or opt[0] < 0.5
+    inflating = kind != INITIAL
     scratch = np.empty((6, lanes))
     for j in range(count - 1):
         if known:
-            _known_step(j, nodes, terms, params, u, w, fill, speed, stalled)
+            _known_step(j, nodes, terms, par, st)
         else:
-            _continuity_step(
-                kind,
-                j,
-                nodes,
-                tabs,
-                cases,
-                opt,
-                params,
-                u,
-                w,
-                fill,
-                speed,
-                stalled,
-                scratch,
-            )
+            _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch)
         if keep:
             for lane in range(lanes):
-                store[0, j + 1, lane] = speed[lane]
-                store[1, j + 1, lane] = u[lane]
-                store[2, j + 1, lane] = w[lane]
-                store[3, j + 1, lane] = fill[lane]
+                store[0, j + 1, lane] = st[_SPEED, lane]
+                store[1, j + 1, lane] = st[_U, lane]
+                store[2, j + 1, lane] = st[_W, lane]
+                store[3, j + 1, lane] = st[_FILL, lane]
     for lane in range(lanes):
-        y[0, lane] = speed[lane]
-        y[1, lane] = math.atan2(u[lane], w[lane]) if free[lane] else y[1, lane]
-        y[2, lane] = fill[lane]
+        u = st[_U, lane]
+        w = st[_W, lane]
+        y[0, lane] = st[_SPEED, lane]
+        y[1, lane] = math.atan2(u, w) if par[_FREE_ROW, lane] > 0.5 else y[1, lane]
+        y[2, lane] = st[_FILL, lane]
+        stalled[lane] = st[_STALLED, lane]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -222,106 +222,123 @@ def _held(v, ul, wl, fl, floor, sin0, cos0, free, fill0):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _known_step(j, nodes, terms, params, u, w, fill, speed, stalled):
+def _end_step(tb, sixth, par, st, lane, ul, wl, fl, su, sw, sf):
+    """A lane's RK4 update from its weighted rate sums, held where it stopped."""
+    fr = par[_FREE_ROW, lane] > 0.5
+    sa = par[_SIN0, lane]
+    ca = par[_COS0, lane]
+    u = ul + sixth * su
+    w = wl + sixth * sw
+    fill = fl + sixth * sf
+    v = math.sqrt(u * u + w * w) if fr else u * sa + w * ca
+    bad, st[_U, lane], st[_W, lane], st[_SPEED, lane], st[_FILL, lane] = _held(
+        v, u, w, fill, par[_FLOOR, lane], sa, ca, fr, par[_FILL_START, lane]
+    )
+    was = st[_STALLED, lane]
+    st[_STALLED, lane] = tb if (bad & (was == math.inf)) else was
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _known_step(j, nodes, terms, par, st):
     """One RK4 step of every lane on a known canopy (branch-free over the lanes)."""
-    sin0, cos0, along_u, along_w, free, floor, tf, fill0 = params
     ta = nodes[j]
     tb = nodes[j + 1]
     h = tb - ta
     half = 0.5 * h
     sixth = h / 6
     pa = 2 * j
-    g1, d1, m1, f1 = terms[0, pa], terms[1, pa], terms[2, pa], terms[3, pa]
-    g2, d2, m2, f2 = terms[0, pa + 1], terms[1, pa + 1], terms[2, pa + 1], terms[3, pa + 1]
-    g3, d3, m3, f3 = terms[0, pa + 2], terms[1, pa + 2], terms[2, pa + 2], terms[3, pa + 2]
-    for lane in range(u.size):
-        ul = u[lane]
-        wl = w[lane]
-        t = tf[lane]
-        fr = free[lane]
-        sa = sin0[lane]
-        ca = cos0[lane]
-        xu = along_u[lane]
-        xw = along_w[lane]
+    for lane in range(st.shape[1]):
+        ul = st[_U, lane]
+        wl = st[_W, lane]
+        t = par[_TF, lane]
+        fr = par[_FREE_ROW, lane] > 0.5
+        sa = par[_SIN0, lane]
+        ca = par[_COS0, lane]
+        xu = par[_ALONG_U, lane]
+        xw = par[_ALONG_W, lane]
         v1 = math.sqrt(ul * ul + wl * wl) if fr else ul * sa + wl * ca
-        g = g1[lane] * t
-        k = d1[lane] * t * v1 + m1[lane]
+        g = terms[0, pa, lane] * t
+        k = terms[1, pa, lane] * t * v1 + terms[2, pa, lane]
         du1 = g * xu - k * ul
         dw1 = g * xw - k * wl
-        df1 = f1[lane] * v1
+        df1 = terms[3, pa, lane] * v1
         u2 = ul + half * du1
         w2 = wl + half * dw1
         v2 = math.sqrt(u2 * u2 + w2 * w2) if fr else u2 * sa + w2 * ca
-        g = g2[lane] * t
-        kd = d2[lane] * t
-        km = m2[lane]
+        g = terms[0, pa + 1, lane] * t
+        kd = terms[1, pa + 1, lane] * t
+        km = terms[2, pa + 1, lane]
+        f2 = terms[3, pa + 1, lane]
         k = kd * v2 + km
         du2 = g * xu - k * u2
         dw2 = g * xw - k * w2
-        df2 = f2[lane] * v2
+        df2 = f2 * v2
         u3 = ul + half * du2
         w3 = wl + half * dw2
         v3 = math.sqrt(u3 * u3 + w3 * w3) if fr else u3 * sa + w3 * ca
         k = kd * v3 + km
         du3 = g * xu - k * u3
         dw3 = g * xw - k * w3
-        df3 = f2[lane] * v3
+        df3 = f2 * v3
         u4 = ul + h * du3
         w4 = wl + h * dw3
         v4 = math.sqrt(u4 * u4 + w4 * w4) if fr else u4 * sa + w4 * ca
-        g = g3[lane] * t
-        k = d3[lane] * t * v4 + m3[lane]
+        g = terms[0, pa + 2, lane] * t
+        k = terms[1, pa + 2, lane] * t * v4 + terms[2, pa + 2, lane]
         du4 = g * xu - k * u4
         dw4 = g * xw - k * w4
-        df4 = f3[lane] * v4
-        ul = ul + sixth * (du1 + 2 * (du2 + du3) + du4)
-        wl = wl + sixth * (dw1 + 2 * (dw2 + dw3) + dw4)
-        fl = fill[lane] + sixth * (df1 + 2 * (df2 + df3) + df4)
-        v = math.sqrt(ul * ul + wl * wl) if fr else ul * sa + wl * ca
-        bad, u[lane], w[lane], speed[lane], fill[lane] = _held(
-            v, ul, wl, fl, floor[lane], sa, ca, fr, fill0[lane]
+        df4 = terms[3, pa + 2, lane] * v4
+        _end_step(
+            tb,
+            sixth,
+            par,
+            st,
+            lane,
+            ul,
+            wl,
+            st[_FILL, lane],
+            du1 + 2 * (du2 + du3) + du4,
+            dw1 + 2 * (dw2 + dw3) + dw4,
+            df1 + 2 * (df2 + df3) + df4,
         )
-        stalled[lane] = tb if (bad & (stalled[lane] == math.inf)) else stalled[lane]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _continuity_stage(inflating, T, phi, scale, cases, opt, params, u, w, fill, du, dw, df):
-    """One RK4 stage of every lane: its rates at (u, w, fill) + scale (du, dw, df).
+@njit(cache=True, error_model="numpy", inline="always")
+def _continuity_stage(inflating, T, tabs, p, scale, cases, opt, par, st, rates):
+    """One RK4 stage of every lane: its rates at the state + scale times rates.
 
-    The rates are written into (du, dw, df).
+    ``rates`` rows 0-2 hold the previous stage's (du, dw, dDp) and get this one's;
+    phi is ``tabs[2, p]``.
     """
-    sin0, cos0, along_u, along_w, free, _, tf, _ = params
-    for lane in range(u.size):
-        ul = u[lane] + scale * du[lane]
-        wl = w[lane] + scale * dw[lane]
-        fl = fill[lane] + scale * df[lane]
+    for lane in range(st.shape[1]):
+        ul = st[_U, lane] + scale * rates[0, lane]
+        wl = st[_W, lane] + scale * rates[1, lane]
+        fl = st[_FILL, lane] + scale * rates[2, lane]
         # the rates of Eqs. 2-4, 6 (the parts of kernel_terms.continuity_rates,
-        # called here one level deep: so the loop compiles to vector instructions)
+        # inlined here: so the loop compiles to vector instructions)
         case = cases[lane]
-        t = tf[lane]
+        t = par[_TF, lane]
         v = (
             math.sqrt(ul * ul + wl * wl)
-            if free[lane]
-            else ul * sin0[lane] + wl * cos0[lane]
+            if par[_FREE_ROW, lane] > 0.5
+            else ul * par[_SIN0, lane] + wl * par[_COS0, lane]
         )
-        a, da, dfill = continuity_area(fl, phi[lane], v, t, case, opt)
+        a, da, dfill = continuity_area(fl, tabs[2, p, lane], v, t, case, opt)
         m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
         g, kd, km = motion(a, m_i, m_a, dm, 1.0, case, opt, inflating)  # km: T-rate
         k = t * kd * v + km
-        du[lane] = t * g * along_u[lane] - k * ul
-        dw[lane] = t * g * along_w[lane] - k * wl
-        df[lane] = dfill
+        rates[0, lane] = t * g * par[_ALONG_U, lane] - k * ul
+        rates[1, lane] = t * g * par[_ALONG_W, lane] - k * wl
+        rates[2, lane] = dfill
 
 
-@njit(**_JIT)
-def _continuity_step(
-    kind, j, nodes, tabs, cases, opt, params, u, w, fill, speed, stalled, scratch
-):
+@njit(cache=True, error_model="numpy", inline="always")
+def _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch):
     """One RK4 step of every lane on a continuity-driven canopy (Dp a state).
 
-    A stage at a time over the lanes.
+    A stage at a time over the lanes; ``scratch`` (6, lanes) holds a stage's rates
+    (rows 0-2) and their weighted sums (rows 3-5).
     """
-    sin0, cos0, _, _, free, floor, _, fill0 = params
     ta = nodes[j]
     tb = nodes[j + 1]
     h = tb - ta
@@ -329,47 +346,37 @@ def _continuity_step(
     sixth = h / 6
     tm = 0.5 * (ta + tb)
     pa = 2 * j
-    inflating = kind != INITIAL
-    du, dw, df = scratch[0], scratch[1], scratch[2]
-    su, sw, sf = scratch[3], scratch[4], scratch[5]  # the weighted sums of the rates
-    du[:] = 0.0
-    dw[:] = 0.0
-    df[:] = 0.0
-    _continuity_stage(
-        inflating, ta, tabs[2, pa], 0.0, cases, opt, params, u, w, fill, du, dw, df
-    )
-    su[:] = du
-    sw[:] = dw
-    sf[:] = df
-    _continuity_stage(
-        inflating, tm, tabs[2, pa + 1], half, cases, opt, params, u, w, fill, du, dw, df
-    )
-    for lane in range(u.size):
-        su[lane] += 2 * du[lane]
-        sw[lane] += 2 * dw[lane]
-        sf[lane] += 2 * df[lane]
-    _continuity_stage(
-        inflating, tm, tabs[2, pa + 1], half, cases, opt, params, u, w, fill, du, dw, df
-    )
-    for lane in range(u.size):
-        su[lane] += 2 * du[lane]
-        sw[lane] += 2 * dw[lane]
-        sf[lane] += 2 * df[lane]
-    _continuity_stage(
-        inflating, tb, tabs[2, pa + 2], h, cases, opt, params, u, w, fill, du, dw, df
-    )
-    for lane in range(u.size):
-        fr = free[lane]
-        sa = sin0[lane]
-        ca = cos0[lane]
-        ul = u[lane] + sixth * (su[lane] + du[lane])
-        wl = w[lane] + sixth * (sw[lane] + dw[lane])
-        fl = fill[lane] + sixth * (sf[lane] + df[lane])
-        v = math.sqrt(ul * ul + wl * wl) if fr else ul * sa + wl * ca
-        bad, u[lane], w[lane], speed[lane], fill[lane] = _held(
-            v, ul, wl, fl, floor[lane], sa, ca, fr, fill0[lane]
+    lanes = st.shape[1]
+    for lane in range(lanes):
+        scratch[0, lane] = 0.0
+        scratch[1, lane] = 0.0
+        scratch[2, lane] = 0.0
+    _continuity_stage(inflating, ta, tabs, pa, 0.0, cases, opt, par, st, scratch)
+    for lane in range(lanes):
+        scratch[3, lane] = scratch[0, lane]
+        scratch[4, lane] = scratch[1, lane]
+        scratch[5, lane] = scratch[2, lane]
+    for scale in (half, half):
+        _continuity_stage(inflating, tm, tabs, pa + 1, scale, cases, opt, par, st, scratch)
+        for lane in range(lanes):
+            scratch[3, lane] += 2 * scratch[0, lane]
+            scratch[4, lane] += 2 * scratch[1, lane]
+            scratch[5, lane] += 2 * scratch[2, lane]
+    _continuity_stage(inflating, tb, tabs, pa + 2, h, cases, opt, par, st, scratch)
+    for lane in range(lanes):
+        _end_step(
+            tb,
+            sixth,
+            par,
+            st,
+            lane,
+            st[_U, lane],
+            st[_W, lane],
+            st[_FILL, lane],
+            scratch[3, lane] + scratch[0, lane],
+            scratch[4, lane] + scratch[1, lane],
+            scratch[5, lane] + scratch[2, lane],
         )
-        stalled[lane] = tb if (bad & (stalled[lane] == math.inf)) else stalled[lane]
 
 
 @njit(**_JIT)
