@@ -25,9 +25,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...], str], ...] = (
             "atmosphere",
             "progress",
             "blasthreads",
+            "interrupts",
         ),
         "errors and warnings, units, the standard atmosphere, the version, whether "
-        "to show progress bars, BLAS in one thread for the fits",
+        "to show progress bars, BLAS in one thread for the fits, Ctrl-C remembered",
     ),
     (
         "vocabulary",

@@ -63,8 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     solver or a fit fails on valid input, 130 on Ctrl-C (one line, at any moment:
     while the parser is built, the modules load, a Dask cluster starts or works).
     """
+    from parashock.interrupts import check, remembering
+
     try:
-        return _main(argv)
+        with remembering():
+            status = _main(argv)
+            check()  # a Ctrl-C that a library's callback dropped: the run is over
+            return status
     except KeyboardInterrupt:
         import logging
 

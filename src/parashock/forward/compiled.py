@@ -216,6 +216,9 @@ def solve_chunk(
     import numba
 
     from parashock.forward.kernel_block import solve_cases
+    from parashock.forward.kernelcache import refresh
+
+    refresh(solve_cases)  # the cache compiled from these sources, or none
 
     options = cases.options
     n = cases.n

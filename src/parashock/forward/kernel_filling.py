@@ -93,11 +93,11 @@ def _residuals(x, active, cases, opt, segs, stalled, y, r, hopeless, kept):
 
     Once some lanes have finished, the active ones are gathered into a block of
     their own and integrated alone: a block's iteration takes as many passes as its
-    slowest lane, and integrating the finished lanes along (two in five of a
-    search's lane passes) would be work thrown away. A lane's arithmetic is its own
-    wherever it sits in the block, so the gathering changes no result. ``r`` and
-    ``hopeless`` are written for the active lanes, and ``kept`` (:func:`_pass`) for
-    them when it is kept.
+    slowest lane, and integrating the finished lanes along (three in ten of a
+    search's lane passes over the paper's range) would be work thrown away. A
+    lane's arithmetic is its own wherever it sits in the block, so the gathering
+    changes no result. ``r`` and ``hopeless`` are written for the active lanes, and
+    ``kept`` (:func:`_pass`) for them when it is kept.
     """
     lanes = cases.shape[0]
     idx = np.nonzero(active)[0]

@@ -48,7 +48,18 @@ __all__ = [
 LANES = 32
 """Cases a block integrates together (enough for the compiler's vector loops). [-]"""
 
-_ML, _RHO, _VS, _CDSL, _FREE, _G, _SPMAX, _DPMAX, _PAIR = 0, 2, 3, 6, 8, 9, 11, 12, 17
+_ML, _RHO, _VS, _CDSL, _FREE, _G, _SPMAX, _DPMAX, _MOUTH, _PAIR = (
+    0,
+    2,
+    3,
+    6,
+    8,
+    9,
+    11,
+    12,
+    14,
+    17,
+)
 
 _JIT = {"cache": True, "error_model": "numpy"}
 
@@ -183,12 +194,18 @@ def lane_integrate(kind, nodes, count, terms, tabs, cases, opt, tf, y, stalled, 
             store[3, 0, lane] = y[2, lane]
     known = kind == OPEN or opt[0] < 0.5
     inflating = kind != INITIAL
+    reefed = False  # a lane with a ring (its mouth diameter finite)
+    for lane in range(lanes):
+        if cases[lane, _MOUTH] < math.inf:
+            reefed = True
     scratch = np.empty((6, lanes))
     for j in range(count - 1):
         if known:
             _known_step(j, nodes, terms, par, st)
+        elif reefed:
+            _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch, True)
         else:
-            _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch)
+            _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch, False)
         if keep:
             for lane in range(lanes):
                 store[0, j + 1, lane] = st[_SPEED, lane]
@@ -304,11 +321,11 @@ def _known_step(j, nodes, terms, par, st):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _continuity_stage(inflating, T, tabs, p, scale, cases, opt, par, st, rates):
+def _continuity_stage(inflating, T, tabs, p, scale, cases, opt, par, st, rates, reefed):
     """One RK4 stage of every lane: its rates at the state + scale times rates.
 
     ``rates`` rows 0-2 hold the previous stage's (du, dw, dDp) and get this one's;
-    phi is ``tabs[2, p]``.
+    phi is ``tabs[2, p]``; ``reefed`` False: no lane has a ring.
     """
     for lane in range(st.shape[1]):
         ul = st[_U, lane] + scale * rates[0, lane]
@@ -323,7 +340,7 @@ def _continuity_stage(inflating, T, tabs, p, scale, cases, opt, par, st, rates):
             if par[_FREE_ROW, lane] > 0.5
             else ul * par[_SIN0, lane] + wl * par[_COS0, lane]
         )
-        a, da, dfill = continuity_area(fl, tabs[2, p, lane], v, t, case, opt)
+        a, da, dfill = continuity_area(fl, tabs[2, p, lane], v, t, case, opt, reefed)
         m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
         g, kd, km = motion(a, m_i, m_a, dm, 1.0, case, opt, inflating)  # km: T-rate
         k = t * kd * v + km
@@ -333,11 +350,12 @@ def _continuity_stage(inflating, T, tabs, p, scale, cases, opt, par, st, rates):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch):
+def _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch, reefed):
     """One RK4 step of every lane on a continuity-driven canopy (Dp a state).
 
     A stage at a time over the lanes; ``scratch`` (6, lanes) holds a stage's rates
-    (rows 0-2) and their weighted sums (rows 3-5).
+    (rows 0-2) and their weighted sums (rows 3-5); ``reefed`` False: no lane has a
+    ring (a constant at the call, so that the stages leave the ring's terms out).
     """
     ta = nodes[j]
     tb = nodes[j + 1]
@@ -351,18 +369,20 @@ def _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch):
         scratch[0, lane] = 0.0
         scratch[1, lane] = 0.0
         scratch[2, lane] = 0.0
-    _continuity_stage(inflating, ta, tabs, pa, 0.0, cases, opt, par, st, scratch)
+    _continuity_stage(inflating, ta, tabs, pa, 0.0, cases, opt, par, st, scratch, reefed)
     for lane in range(lanes):
         scratch[3, lane] = scratch[0, lane]
         scratch[4, lane] = scratch[1, lane]
         scratch[5, lane] = scratch[2, lane]
     for scale in (half, half):
-        _continuity_stage(inflating, tm, tabs, pa + 1, scale, cases, opt, par, st, scratch)
+        _continuity_stage(
+            inflating, tm, tabs, pa + 1, scale, cases, opt, par, st, scratch, reefed
+        )
         for lane in range(lanes):
             scratch[3, lane] += 2 * scratch[0, lane]
             scratch[4, lane] += 2 * scratch[1, lane]
             scratch[5, lane] += 2 * scratch[2, lane]
-    _continuity_stage(inflating, tb, tabs, pa + 2, h, cases, opt, par, st, scratch)
+    _continuity_stage(inflating, tb, tabs, pa + 2, h, cases, opt, par, st, scratch, reefed)
     for lane in range(lanes):
         _end_step(
             tb,
@@ -424,7 +444,7 @@ def lane_node_dynamics(
             norm = math.sqrt(u * u + w * w)
             cos_theta = w / norm if fr else cos0[lane]
             sin_theta = u / norm if fr else sin0[lane]
-            a, da, dfill = continuity_area(fill, tabs[2, p, lane], v, t, case, opt)
+            a, da, dfill = continuity_area(fill, tabs[2, p, lane], v, t, case, opt, True)
             m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
             weight, drag, inertia = motion(a, m_i, m_a, dm, t, case, opt, inflating)
             _node_row(

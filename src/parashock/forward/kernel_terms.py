@@ -147,8 +147,13 @@ def inlet_area(dp, case, opt):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def inflow_terms(dp, case, opt):
-    """(S_in [m^2], dV/dDp [m^2]) at dp: Eq. 20 differentiated, or the held mouth's."""
+def inflow_terms(dp, case, opt, reefed):
+    """(S_in [m^2], dV/dDp [m^2]) at dp: Eq. 20 differentiated, or the held mouth's.
+
+    ``reefed`` False: the case has no ring (its mouth diameter is inf) and the held
+    mouth's terms are not computed (a constant at the call: a third faster stages in
+    the lanes, where they would be computed for every lane and discarded).
+    """
     ls = case[_LS]
     d0 = case[_D0]
     k_a = opt[_KA]
@@ -175,6 +180,8 @@ def inflow_terms(dp, case, opt):
             - d * d * dh_inner
         )
     )
+    if not reefed:
+        return math.pi / 4 * (d * d), dvolume
     # the reefing line's ring holds the mouth (computed always, taken where it binds)
     ring = case[_MOUTH]
     cloth = d0 / 2 - k_a * dp
@@ -266,14 +273,15 @@ def inflow_ratio(T, case, grid, inflow):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def continuity_area(fill, phi, v, tf, case, opt):
+def continuity_area(fill, phi, v, tf, case, opt, reefed):
     """(a, da/dT, dDp/dT) of a continuity-driven canopy at the state Dp (Eqs. 4, 6, 11).
 
     The rate is held at its Dp_max value beyond Dp_max, as the numpy path's.
+    ``reefed``: as :func:`inflow_terms`'.
     """
     dp_max = case[_DPMAX]
     dp = dp_max if fill > dp_max else fill
-    inlet, dvolume = inflow_terms(dp, case, opt)
+    inlet, dvolume = inflow_terms(dp, case, opt, reefed)
     rate = inlet * phi * v / dvolume
     inverse = 1.0 / dp_max
     ratio = dp * inverse
@@ -312,7 +320,7 @@ def continuity_rates(inflating, T, phi, v, fill, tf, case, opt):
     Returns ``(k_g t_f [m/s], k_d t_f [s/m], k_m t_f [-], dDp/dT [m])`` (the rates
     as in :func:`known_terms`).
     """
-    a, da, dfill = continuity_area(fill, phi, v, tf, case, opt)
+    a, da, dfill = continuity_area(fill, phi, v, tf, case, opt, True)
     m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
     weight, drag, inertia = motion(a, m_i, m_a, dm, tf, case, opt, inflating)
     return tf * weight, tf * drag, tf * inertia, dfill
@@ -332,7 +340,7 @@ def dynamics(kind, T, v, theta, fill, tf, case, opt, grid, area, rate, inflow):
         inflating = True
     elif opt[_CONT] > 0.5:
         phi = inflow_ratio(T, case, grid, inflow)
-        a, da, dfill = continuity_area(fill, phi, v, tf, case, opt)
+        a, da, dfill = continuity_area(fill, phi, v, tf, case, opt, True)
         inflating = kind != INITIAL
         m_i, m_a, dm = masses(a, da, T, case, opt, inflating, False)
     else:

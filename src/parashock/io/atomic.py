@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from parashock.exceptions import OutputError
+from parashock.interrupts import check as check_interrupt
 
 __all__ = [
     "commit_outputs",
@@ -122,6 +123,7 @@ def commit_outputs(
             for name, write in writers.items():
                 write(stage / name)
                 staged.append((stage / name, folder / name))
+        check_interrupt()  # a Ctrl-C dropped on its way (interrupts.py): none lands
         mode = 0o666 & ~_umask()  # mkstemp makes 0600; outputs get the usual mode
         for folder in folders:
             folder.mkdir(exist_ok=True)
