@@ -24,6 +24,7 @@ __all__ = [
     "parse_number_and_unit",
     "parse_unit",
     "parse_units",
+    "UnitTextTooLong",
     "WANTED_UNITS",
     "DIMENSION_WORDS",
     "dimension_in_words",
@@ -270,17 +271,21 @@ takes a time quadratic in the text (13 s on 40,000 characters), so a longer text
 a damaged cell, is refused before it. [characters]"""
 
 
+class UnitTextTooLong(ValueError):
+    """A unit text longer than :data:`MAX_UNIT_LENGTH`, refused before pint."""
+
+
 @lru_cache(maxsize=512)
 def parse_units(text: str) -> pint.Unit:
     """The pint unit of a unit text (``^`` read as ``**``); pint's errors pass.
 
     Raises
     ------
-    ValueError
-        A text longer than :data:`MAX_UNIT_LENGTH`.
+    UnitTextTooLong
+        A text longer than :data:`MAX_UNIT_LENGTH` (a ``ValueError``).
     """
     if len(text) > MAX_UNIT_LENGTH:
-        raise ValueError(f"a unit text of {len(text)} characters")
+        raise UnitTextTooLong(f"a unit text of {len(text)} characters")
     return ureg.parse_units(text.replace("^", "**"))
 
 
@@ -333,14 +338,14 @@ def parse_unit(
         if kind == "dimensionless":
             return ""
         raise UnitError(f"expected {wanted}, found no unit", **where)
-    if len(unit_text) > MAX_UNIT_LENGTH:
+    try:
+        unit = parse_units(_effective_unit(unit_text, kind))
+    except UnitTextTooLong:
         raise UnitError(
             f"expected {wanted}, found a text of {len(unit_text)} characters "
             f"('{unit_text[:20]}...'; a unit has at most {MAX_UNIT_LENGTH})",
             **where,
-        )
-    try:
-        unit = parse_units(_effective_unit(unit_text, kind))
+        ) from None
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:
         raise UnitError(f"unknown unit '{unit_text}' ({exc})", **where) from None
     except Exception as exc:  # pint raises assorted parser errors on garbage

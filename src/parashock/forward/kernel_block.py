@@ -100,7 +100,7 @@ def _solve_block(
     m2 = open_terms
     known_lane_terms(KINDS[OPEN], n2, c2, tabs2, cases, opt, m2)
     tf = imposed.copy()
-    reuse = np.zeros(lanes, dtype=np.bool_)
+    reuse = np.empty(lanes, dtype=np.bool_)  # block_filling_times's, when solving
     solving = False
     for lane in range(lanes):
         if tf[lane] != tf[lane]:

@@ -239,14 +239,14 @@ def _held(v, ul, wl, fl, floor, sin0, cos0, free, fill0):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _end_step(tb, sixth, par, st, lane, ul, wl, fl, su, sw, sf):
+def _end_step(tb, sixth, par, st, lane, su, sw, sf):
     """A lane's RK4 update from its weighted rate sums, held where it stopped."""
     fr = par[_FREE_ROW, lane] > 0.5
     sa = par[_SIN0, lane]
     ca = par[_COS0, lane]
-    u = ul + sixth * su
-    w = wl + sixth * sw
-    fill = fl + sixth * sf
+    u = st[_U, lane] + sixth * su
+    w = st[_W, lane] + sixth * sw
+    fill = st[_FILL, lane] + sixth * sf
     v = math.sqrt(u * u + w * w) if fr else u * sa + w * ca
     bad, st[_U, lane], st[_W, lane], st[_SPEED, lane], st[_FILL, lane] = _held(
         v, u, w, fill, par[_FLOOR, lane], sa, ca, fr, par[_FILL_START, lane]
@@ -305,19 +305,10 @@ def _known_step(j, nodes, terms, par, st):
         du4 = g * xu - k * u4
         dw4 = g * xw - k * w4
         df4 = terms[3, pa + 2, lane] * v4
-        _end_step(
-            tb,
-            sixth,
-            par,
-            st,
-            lane,
-            ul,
-            wl,
-            st[_FILL, lane],
-            du1 + 2 * (du2 + du3) + du4,
-            dw1 + 2 * (dw2 + dw3) + dw4,
-            df1 + 2 * (df2 + df3) + df4,
-        )
+        su = du1 + 2 * (du2 + du3) + du4
+        sw = dw1 + 2 * (dw2 + dw3) + dw4
+        sf = df1 + 2 * (df2 + df3) + df4
+        _end_step(tb, sixth, par, st, lane, su, sw, sf)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -384,19 +375,10 @@ def _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch, re
             scratch[5, lane] += 2 * scratch[2, lane]
     _continuity_stage(inflating, tb, tabs, pa + 2, h, cases, opt, par, st, scratch, reefed)
     for lane in range(lanes):
-        _end_step(
-            tb,
-            sixth,
-            par,
-            st,
-            lane,
-            st[_U, lane],
-            st[_W, lane],
-            st[_FILL, lane],
-            scratch[3, lane] + scratch[0, lane],
-            scratch[4, lane] + scratch[1, lane],
-            scratch[5, lane] + scratch[2, lane],
-        )
+        su = scratch[3, lane] + scratch[0, lane]
+        sw = scratch[4, lane] + scratch[1, lane]
+        sf = scratch[5, lane] + scratch[2, lane]
+        _end_step(tb, sixth, par, st, lane, su, sw, sf)
 
 
 @njit(**_JIT)

@@ -151,8 +151,8 @@ def inflow_terms(dp, case, opt, reefed):
     """(S_in [m^2], dV/dDp [m^2]) at dp: Eq. 20 differentiated, or the held mouth's.
 
     ``reefed`` False: the case has no ring (its mouth diameter is inf) and the held
-    mouth's terms are not computed (a constant at the call: a third faster stages in
-    the lanes, where they would be computed for every lane and discarded).
+    mouth's terms are not computed (a constant at the call: in the lanes they were
+    computed for every lane and discarded, a tenth of a continuity-mode solve).
     """
     ls = case[_LS]
     d0 = case[_D0]
