@@ -10,7 +10,7 @@ import pytest
 from conftest import PREDICT_44
 
 import parashock as ps
-from parashock.cli import main
+from parashock.cli import build_parser, main
 from parashock.forward.reference import solve
 from parashock.io.record_write import record_from_result
 from parashock.io.tables import write_functions
@@ -210,6 +210,55 @@ def test_help_lists_only_real_commands():
     assert result.returncode == 0
     for name in ("convert", "extract", "predict"):
         assert name in result.stdout
+
+
+_LOADED = """
+import sys
+from parashock.cli.app import build_parser, main
+try:
+    {statement}
+except SystemExit:
+    pass
+print(" ".join(sorted(m for m in sys.modules if m.startswith(("parashock.", "scipy")))))
+"""
+
+
+@pytest.mark.parametrize(
+    ("statement", "absent"),
+    [
+        ("build_parser([])", ("parashock.ingest.events", "parashock.io", "scipy")),
+        ("build_parser(['predict'])", ("parashock.ingest.events", "parashock.averaging")),
+        ("build_parser(['import'])", ("parashock.averaging", "scipy.signal")),
+        ("main(['--help'])", ("parashock.ingest", "parashock.averaging", "scipy")),
+        ("main(['predict', '--bogus'])", ("parashock.ingest.events", "scipy.signal")),
+    ],
+)
+def test_a_run_adds_only_its_commands_options(statement, absent):
+    """The parser of one command's run loads no module that only others' options need
+    (the whole-flight readers' scipy.signal took a second of every command's start)."""
+    run = subprocess.run(
+        [sys.executable, "-c", _LOADED.format(statement=statement)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    loaded = set(run.stdout.split())
+    assert "parashock.cli.app" in loaded  # the listing sees the parser's own modules
+    assert not loaded & set(absent), sorted(loaded & set(absent))
+
+
+def test_main_configures_the_command_it_runs(capsys):
+    """Only the command given is configured, and it still parses its own options."""
+    with pytest.raises(SystemExit) as stop:  # argparse's exit
+        main([*PREDICT_44, "--not-an-option"])
+    assert stop.value.code == 2
+    assert "predict: error: unrecognized arguments: --not-an-option" in (
+        capsys.readouterr().err
+    )
+    full, one = build_parser(), build_parser(["predict"])
+    assert full.commands["predict"].format_help() == one.commands["predict"].format_help()
+    assert "--force-column" not in one.commands["import"].format_help()
+    assert "--force-column" in full.commands["import"].format_help()
 
 
 def test_predict_gives_the_classic_estimates_beside_its_own(table, capsys):

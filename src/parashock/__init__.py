@@ -14,8 +14,7 @@ extraction), so that ``import parashock`` and the command line start at once and
 an interrupt during the start is the command line's to take.
 """
 
-import importlib
-
+from parashock._lazy import attach
 from parashock._version import __version__
 
 _NAMES = {
@@ -70,23 +69,7 @@ _NAMES = {
 """Each top-level name and the module it comes from."""
 
 
-def __getattr__(name: str):
-    module = _NAMES.get(name)
-    if module is None:
-        try:  # a subpackage or module: ``ps.io``, ``ps.extraction``...
-            return importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":  # a dependency missing inside it
-                raise
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_NAMES})
-
+__getattr__, __dir__ = attach(__name__, _NAMES, globals())
 
 __all__ = [
     "__version__",

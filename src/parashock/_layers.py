@@ -20,6 +20,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...], str], ...] = (
         (
             "_version",
             "_layers",
+            "_lazy",
             "exceptions",
             "units",
             "atmosphere",
@@ -27,8 +28,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...], str], ...] = (
             "blasthreads",
             "interrupts",
         ),
-        "errors and warnings, units, the standard atmosphere, the version, whether "
-        "to show progress bars, BLAS in one thread for the fits, Ctrl-C remembered",
+        "errors and warnings, units, the standard atmosphere, the version, names "
+        "loaded on first use, whether to show progress bars, BLAS in one thread for "
+        "the fits, Ctrl-C remembered",
     ),
     (
         "vocabulary",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Collection
 from pathlib import Path
 
 from parashock.cli._common import COMMANDS, PROG, count
@@ -25,8 +26,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every registered command."""
+def build_parser(configured: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every registered command.
+
+    Parameters
+    ----------
+    configured : collection of str, optional
+        The commands whose options are added (the others are listed with their
+        help): a run needs its command's only, and so does not load the modules
+        that the other commands' options come from. Default: every command's.
+    """
     from parashock._version import __version__
 
     parser = _Parser(
@@ -39,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.commands = {}
     for name, (help_text, configure, _) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
+        parser.commands[name] = p
+        if configured is not None and name not in configured:
+            continue
         configure(p)
         p.add_argument(
             "--strict",
@@ -52,7 +64,6 @@ def build_parser() -> argparse.ArgumentParser:
             help="the batch solver's engine: the compiled kernel (numba, the default) "
             "or the numpy path it is tested against (numpy); also PARASHOCK_ENGINE",
         )
-        parser.commands[name] = p
     return parser
 
 
@@ -85,7 +96,11 @@ def _main(argv: list[str] | None) -> int:
     # the commands only write figures to files: the headless backend, unless the
     # user chose one
     os.environ.setdefault("MPLBACKEND", "Agg")
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else argv
+    # the command is the first word that is not an option (the program's own
+    # options, --help and --version, take no value): only its options are added
+    command = next((w for w in words if not w.startswith("-")), None)
+    parser = build_parser([command] if command else [])
     args, unknown = parser.parse_known_args(argv)
     if args.command is None:
         parser.print_help(sys.stderr)

@@ -65,7 +65,7 @@ def _add_files(p):
 
 
 def _add_log_columns(log):
-    from parashock.ingest import ACCELERATION_KINDS
+    from parashock.ingest.choices import ACCELERATION_KINDS
 
     log.add_argument("--force-column", help="force column: name, number or GROUP/CHANNEL")
     log.add_argument("--force-unit", help="force unit when the header gives none")
@@ -94,7 +94,7 @@ def _add_log_columns(log):
 
 
 def _add_log_clock(log):
-    from parashock.ingest import TIME_ZEROS
+    from parashock.ingest.choices import TIME_ZEROS
 
     log.add_argument(
         "--time-column",

@@ -352,33 +352,30 @@ def _continuity_step(inflating, j, nodes, tabs, cases, opt, par, st, scratch, re
     tb = nodes[j + 1]
     h = tb - ta
     half = 0.5 * h
-    sixth = h / 6
     tm = 0.5 * (ta + tb)
-    pa = 2 * j
     lanes = st.shape[1]
     for lane in range(lanes):
-        scratch[0, lane] = 0.0
-        scratch[1, lane] = 0.0
-        scratch[2, lane] = 0.0
-    _continuity_stage(inflating, ta, tabs, pa, 0.0, cases, opt, par, st, scratch, reefed)
-    for lane in range(lanes):
-        scratch[3, lane] = scratch[0, lane]
-        scratch[4, lane] = scratch[1, lane]
-        scratch[5, lane] = scratch[2, lane]
-    for scale in (half, half):
+        for r in range(6):
+            scratch[r, lane] = 0.0
+    # the four stages in one loop, so that the stage is compiled once (each inlined
+    # copy of it took the compiler some seconds)
+    for s in range(4):
+        T = ta if s == 0 else (tb if s == 3 else tm)
+        scale = 0.0 if s == 0 else (h if s == 3 else half)
+        weight = 1.0 if (s == 0) | (s == 3) else 2.0
         _continuity_stage(
-            inflating, tm, tabs, pa + 1, scale, cases, opt, par, st, scratch, reefed
-        )
+            inflating, T, tabs, 2 * j + (s + 1) // 2, scale, cases, opt, par, st,
+            scratch, reefed,
+        )  # fmt: skip
         for lane in range(lanes):
-            scratch[3, lane] += 2 * scratch[0, lane]
-            scratch[4, lane] += 2 * scratch[1, lane]
-            scratch[5, lane] += 2 * scratch[2, lane]
-    _continuity_stage(inflating, tb, tabs, pa + 2, h, cases, opt, par, st, scratch, reefed)
+            scratch[3, lane] += weight * scratch[0, lane]
+            scratch[4, lane] += weight * scratch[1, lane]
+            scratch[5, lane] += weight * scratch[2, lane]
+    sixth = h / 6
     for lane in range(lanes):
-        su = scratch[3, lane] + scratch[0, lane]
-        sw = scratch[4, lane] + scratch[1, lane]
-        sf = scratch[5, lane] + scratch[2, lane]
-        _end_step(tb, sixth, par, st, lane, su, sw, sf)
+        _end_step(
+            tb, sixth, par, st, lane, scratch[3, lane], scratch[4, lane], scratch[5, lane]
+        )
 
 
 @njit(**_JIT)

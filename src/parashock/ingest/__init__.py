@@ -21,28 +21,38 @@
   (one test to a record) and :mod:`~parashock.ingest.campaign` (a manifest).
 """
 
-from parashock.ingest.events import Event, find_events, format_events
-from parashock.ingest.film import Film, film_filling_time, read_film
-from parashock.ingest.importer import (
-    ACCELERATION_KINDS,
-    TIME_ZEROS,
-    FlightLog,
-    ImportResult,
-    import_campaign,
-    import_events,
-    import_test,
-    read_manifest,
-    read_test_sheet,
-    scan_log,
-)
-from parashock.ingest.logs import RawColumn, RawTable, read_log
-from parashock.ingest.timebase import (
-    Clock,
-    find_line_stretch,
-    find_snatch,
-    log_time,
-    read_clock,
-)
+from parashock._lazy import attach
+
+_NAMES = {
+    "Event": "parashock.ingest.events",
+    "find_events": "parashock.ingest.events",
+    "format_events": "parashock.ingest.events",
+    "Film": "parashock.ingest.film",
+    "film_filling_time": "parashock.ingest.film",
+    "read_film": "parashock.ingest.film",
+    "ACCELERATION_KINDS": "parashock.ingest.choices",
+    "TIME_ZEROS": "parashock.ingest.choices",
+    "FlightLog": "parashock.ingest.importer",
+    "ImportResult": "parashock.ingest.importer",
+    "import_campaign": "parashock.ingest.importer",
+    "import_events": "parashock.ingest.importer",
+    "import_test": "parashock.ingest.importer",
+    "read_manifest": "parashock.ingest.importer",
+    "read_test_sheet": "parashock.ingest.importer",
+    "scan_log": "parashock.ingest.importer",
+    "RawColumn": "parashock.ingest.logs",
+    "RawTable": "parashock.ingest.logs",
+    "read_log": "parashock.ingest.logs",
+    "Clock": "parashock.ingest.timebase",
+    "find_line_stretch": "parashock.ingest.timebase",
+    "find_snatch": "parashock.ingest.timebase",
+    "log_time": "parashock.ingest.timebase",
+    "read_clock": "parashock.ingest.timebase",
+}
+"""Each public name and the module it comes from (loaded on first use: the command
+line's parser takes two constants without the readers' libraries)."""
+
+__getattr__, __dir__ = attach(__name__, _NAMES, globals())
 
 __all__ = [
     "ACCELERATION_KINDS",

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from parashock.exceptions import InputError, OptionsError, UnitError, ValueRangeError
+from parashock.ingest.choices import ACCELERATION_KINDS
 from parashock.ingest.logs import RawTable
 from parashock.units import (
     STANDARD_GRAVITY,
@@ -31,10 +32,6 @@ __all__ = [
     "combined_acceleration",
     "riser_force",
 ]
-
-ACCELERATION_KINDS = ("specific-force", "kinematic")
-"""What an acceleration log holds: what an accelerometer reads (1 g hanging still,
-about 0 g in free fall), or a measured dv/dt along the flight path."""
 
 ACCELERATION_LIMIT = 1e5
 """The largest acceleration a log may read: beyond, no accelerometer on a load. [g]"""

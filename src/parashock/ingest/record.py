@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from parashock.exceptions import DataWarning, EventChoiceError, OptionsError, TableError
+from parashock.ingest.choices import TIME_ZEROS
 from parashock.ingest.events import MAX_FILLING_TIMES, SETTLE_TOLERANCE, Event
 from parashock.ingest.film import Film, film_filling_time, read_film
 from parashock.ingest.force import riser_force
@@ -30,8 +31,6 @@ from parashock.records import TestRecord
 from parashock.units import STANDARD_GRAVITY, from_si, to_si
 
 __all__ = ["TIME_ZEROS", "ImportResult", "import_test", "import_events"]
-
-TIME_ZEROS = ("snatch", "line-stretch", "keep")
 
 
 @dataclass
