@@ -335,7 +335,7 @@ def solve_pairs(pairs, conditions, options=None, **kwargs) -> BatchResult:
 def compile_kernel() -> None:
     """Compile the kernel now (or load it from numba's cache): one small solve.
 
-    The kernel's first use compiles it (some 30-50 s on two cores) and caches it on
+    The kernel's first use compiles it (about a minute on one core) and caches it on
     disk (numba's cache, beside the package's modules); this does that ahead, as
     the test suite does once before its workers start and the benchmarks before
     their clocks.
