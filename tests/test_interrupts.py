@@ -1,8 +1,8 @@
 """A Ctrl-C dropped by a callback from C still ends the run, and nothing lands."""
 
 import ctypes
-import os
 import signal
+import threading
 import time
 
 import pytest
@@ -16,7 +16,9 @@ def _interrupt_inside_a_c_callback():
 
     @ctypes.CFUNCTYPE(None)
     def callback():
-        os.kill(os.getpid(), signal.SIGINT)
+        # at the main thread, where Python runs its handlers (a signal to the
+        # process may reach another thread, and the main one see it late)
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         deadline = time.monotonic() + 5
         while time.monotonic() < deadline:  # the handler runs between bytecodes here
             pass
@@ -28,6 +30,17 @@ def _interrupt_inside_a_c_callback():
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_a_dropped_interrupt_is_remembered_and_no_output_lands(tmp_path):
     target = tmp_path / "out.csv"
+    # Ctrl-C's Python handler, as a command starts with it (this test process may
+    # have SIGINT ignored, after a Dask cluster's close: remembering leaves that)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _remembered_and_nothing_lands(target)
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def _remembered_and_nothing_lands(target):
+    tmp_path = target.parent
     with remembering():
         assert not interrupted()
         assert _interrupt_inside_a_c_callback()  # the run went on
