@@ -64,7 +64,7 @@ def _command(args) -> str:
 
     from parashock.cli.app import build_parser
 
-    sub = build_parser().commands["report"]
+    sub = build_parser(["report"]).commands["report"]
     words = ["parashock", "report", *args.dataset]
     for action in sub._actions:
         if not action.option_strings or action.dest in ("help", "dataset"):
