@@ -16,8 +16,7 @@ def _interrupt_inside_a_c_callback():
 
     @ctypes.CFUNCTYPE(None)
     def callback():
-        # at the main thread, where Python runs its handlers (a signal to the
-        # process may reach another thread, and the main one see it late)
+        # at the main thread, where Python runs its handlers
         signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         deadline = time.monotonic() + 5
         while time.monotonic() < deadline:  # the handler runs between bytecodes here

@@ -14,7 +14,7 @@ extraction), so that ``import parashock`` and the command line start at once and
 an interrupt during the start is the command line's to take.
 """
 
-from parashock._lazy import attach
+from parashock._lazy import attach as _attach
 from parashock._version import __version__
 
 _NAMES = {
@@ -69,7 +69,7 @@ _NAMES = {
 """Each top-level name and the module it comes from."""
 
 
-__getattr__, __dir__ = attach(__name__, _NAMES, globals())
+__getattr__, __dir__ = _attach(__name__, _NAMES, globals())
 
 __all__ = [
     "__version__",

@@ -2,10 +2,10 @@
 
 A package lists its public names and the module each comes from; ``from package
 import name`` and ``package.name`` import that module then, not when the package
-is imported. So ``import parashock`` and the command line's parser start at once
-(the parser of ``parashock import`` needs two names of the readers, not the
-readers' scipy and pandas), and an interrupt during the start is the command
-line's to take.
+is imported. So ``import parashock`` starts at once, a module of a package (such
+as ``parashock.ingest.choices``, whose option words the command line's parser
+takes) loads without its siblings' libraries, and an interrupt during the start is
+the command line's to take.
 """
 
 from __future__ import annotations
@@ -33,9 +33,13 @@ def attach(
 
     Returns
     -------
-    getattr, dir : callable
-        A name not in ``names`` is looked up as a submodule (``parashock.io``); any
-        other is an :class:`AttributeError`, as for a package without them.
+    getattr : callable
+        The package's ``__getattr__(name)``: a name of ``names`` from its module
+        (kept in ``namespace``); another name as a submodule (``parashock.io``),
+        else :class:`AttributeError`, as for a package without it.
+    dir : callable
+        The package's ``__dir__()``: the names loaded so far and those of
+        ``names``, sorted.
     """
 
     def __getattr__(name: str):

@@ -35,6 +35,11 @@ def build_parser(configured: Collection[str] | None = None) -> argparse.Argument
         The commands whose options are added (the others are listed with their
         help): a run needs its command's only, and so does not load the modules
         that the other commands' options come from. Default: every command's.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; its ``commands`` maps each command's name to its subparser.
     """
     from parashock._version import __version__
 

@@ -18,10 +18,13 @@
   :func:`import_campaign`, through :mod:`~parashock.ingest.sheet` (the test sheet),
   :mod:`~parashock.ingest.force` (the riser force of a log),
   :mod:`~parashock.ingest.scan` (a log read whole), :mod:`~parashock.ingest.record`
-  (one test to a record) and :mod:`~parashock.ingest.campaign` (a manifest).
+  (one test to a record) and :mod:`~parashock.ingest.campaign` (a manifest);
+- :mod:`~parashock.ingest.choices`: the words the import's options take.
+
+The names below load their modules on first use.
 """
 
-from parashock._lazy import attach
+from parashock._lazy import attach as _attach
 
 _NAMES = {
     "Event": "parashock.ingest.events",
@@ -49,10 +52,11 @@ _NAMES = {
     "log_time": "parashock.ingest.timebase",
     "read_clock": "parashock.ingest.timebase",
 }
-"""Each public name and the module it comes from (loaded on first use: the command
-line's parser takes two constants without the readers' libraries)."""
+"""Each public name and the module it comes from, loaded on first use (so that a
+module of the package, such as :mod:`~parashock.ingest.choices`, loads without
+the readers' libraries)."""
 
-__getattr__, __dir__ = attach(__name__, _NAMES, globals())
+__getattr__, __dir__ = _attach(__name__, _NAMES, globals())
 
 __all__ = [
     "ACCELERATION_KINDS",
