@@ -7,6 +7,9 @@ import time
 
 import pytest
 
+from parashock.cli import main
+from parashock.cli._common import COMMANDS
+from parashock.exceptions import ExtractionError
 from parashock.interrupts import check, interrupted, remembering
 from parashock.io.atomic import commit_outputs
 
@@ -26,20 +29,21 @@ def _interrupt_inside_a_c_callback():
     return True
 
 
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
-def test_a_dropped_interrupt_is_remembered_and_no_output_lands(tmp_path):
-    target = tmp_path / "out.csv"
-    # Ctrl-C's Python handler, as a command starts with it (this test process may
-    # have SIGINT ignored, after a Dask cluster's close: remembering leaves that)
+@pytest.fixture
+def python_sigint():
+    """Ctrl-C's Python handler for the test, as a command starts with it.
+
+    A test process may hold another (remembering then leaves SIGINT alone, as it
+    should): this test failed so in one CI run.
+    """
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        _remembered_and_nothing_lands(target)
-    finally:
-        signal.signal(signal.SIGINT, before)
+    yield
+    signal.signal(signal.SIGINT, before)
 
 
-def _remembered_and_nothing_lands(target):
-    tmp_path = target.parent
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_dropped_interrupt_is_remembered_and_no_output_lands(tmp_path, python_sigint):
+    target = tmp_path / "out.csv"
     with remembering():
         assert not interrupted()
         assert _interrupt_inside_a_c_callback()  # the run went on
@@ -58,3 +62,48 @@ def test_without_an_interrupt_outputs_land(tmp_path):
         commit_outputs({target: lambda p: p.write_text("a,b\n")})
         check()
     assert target.read_text() == "a,b\n"
+
+
+def _interrupt_turned_into(error):
+    """A command's run whose Ctrl-C a library turns into ``error`` (numba: SystemError)."""
+
+    def run(args):
+        try:
+            signal.raise_signal(signal.SIGINT)  # counted, and raised here
+        except KeyboardInterrupt as exc:
+            raise error from exc
+        raise AssertionError("SIGINT raised nothing")
+
+    return run
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        SystemError("returned a result with an exception set"),
+        ExtractionError("record 'X': the fit failed"),
+    ],
+    ids=["library-error", "parashock-error"],
+)
+def test_an_interrupt_turned_into_another_error_is_the_interruption(
+    error, tmp_path, capsys, monkeypatch, python_sigint
+):
+    """Exit 130 with one line, not the other error's traceback or message."""
+    help_text, configure, _ = COMMANDS["synth"]
+    monkeypatch.setitem(
+        COMMANDS, "synth", (help_text, configure, _interrupt_turned_into(error))
+    )
+    assert main(["synth", "--out", str(tmp_path / "out")]) == 130
+    assert capsys.readouterr().err.splitlines() == ["parashock: interrupted"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_an_error_without_an_interrupt_is_raised(tmp_path, monkeypatch, python_sigint):
+    help_text, configure, _ = COMMANDS["synth"]
+
+    def run(args):
+        raise SystemError("a library's own failure")
+
+    monkeypatch.setitem(COMMANDS, "synth", (help_text, configure, run))
+    with pytest.raises(SystemError, match="own failure"):
+        main(["synth", "--out", str(tmp_path / "out")])

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from parashock.cli._common import COMMANDS, PROG, count
 from parashock.exceptions import InputError, ParashockError
+from parashock.interrupts import check, interrupted, remembering
 
 __all__ = ["build_parser", "main"]
 
@@ -79,22 +80,31 @@ def main(argv: list[str] | None = None) -> int:
     solver or a fit fails on valid input, 130 on Ctrl-C (one line, at any moment:
     while the parser is built, the modules load, a Dask cluster starts or works).
     """
-    from parashock.interrupts import check, remembering
-
     try:
         with remembering():
             status = _main(argv)
             check()  # a Ctrl-C that a library's callback dropped: the run is over
             return status
     except KeyboardInterrupt:
-        import logging
+        return _interrupted()
+    except Exception:
+        # a Ctrl-C that a library turned into another error (numba's compiled code,
+        # interrupted while it loads from its cache, raises SystemError)
+        if interrupted():
+            return _interrupted()
+        raise
 
-        # the run ends here: nothing left of it (a cluster's tasks collected at
-        # exit) may log after this line
-        for name in ("asyncio", "distributed"):
-            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+
+def _interrupted() -> int:
+    """The one line of an interrupted run, and its status."""
+    import logging
+
+    # the run ends here: nothing left of it (a cluster's tasks collected at exit)
+    # may log after this line
+    for name in ("asyncio", "distributed"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    print(f"{PROG}: interrupted", file=sys.stderr)
+    return 130
 
 
 def _main(argv: list[str] | None) -> int:
@@ -127,6 +137,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"{PROG} {args.command}: error: {message}", file=sys.stderr)
         return 2
     except ParashockError as exc:
+        check()  # an interruption that became this error: main's one line
         # bad input: 2; valid input on which a solver or a fit failed: 1
         bad_input = isinstance(exc, InputError)
         message = " ".join(str(exc).split())
