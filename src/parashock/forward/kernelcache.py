@@ -10,7 +10,7 @@ test code that is no longer there.
 
 :func:`refresh` keeps a digest of every kernel source beside numba's cache files and
 removes those files when it no longer matches, so that the kernel compiles afresh
-(some 40-50 s on two cores) whenever any of its sources changed.
+(about a minute on one core) whenever any of its sources changed.
 """
 
 from __future__ import annotations
@@ -82,5 +82,5 @@ def refresh(dispatcher) -> bool:
         partial.write_text(digest + "\n")
         partial.replace(stamp)
     except OSError:
-        return removed
+        pass  # numba then compiles without caching
     return removed
